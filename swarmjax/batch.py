@@ -1,0 +1,114 @@
+"""Batches of trials: one compiled program per (setup, parameters, horizon), vmapped over
+trials, each trial a (seed, P_expl->chain, P_chain->expl) triple.
+
+    outcome = run_batch(Setup(10, "moving", prey_distance=2.277), seeds, p_ec, p_ce, 10_000)
+    frame = outcome_frame(Setup(...), seeds, p_ec, p_ce, outcome)
+"""
+
+import functools
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pandas as pd
+
+from swarmjax import world
+from swarmjax.codes import State
+from swarmjax.config import Params, Physics, Setup, check_probabilities
+from swarmjax.trial import Outcome, World, rollout
+
+
+@functools.lru_cache(maxsize=32)
+def compiled_batch(setup: Setup, params: Params, physics: Physics, n_steps: int,
+                   record: bool = False):
+  """(mjx_model, jitted fn(mjx_model, seeds, p_ec, p_ce) -> (Outcome, Trace)) for a setup.
+
+  The MJX model is an argument rather than a captured constant: XLA then treats its arrays as
+  inputs, which compiles and runs much faster than folding them into the program.
+  """
+  _, mjx_model = world.build_model(setup, params, physics)
+  w = World(setup, params, physics)
+  one = functools.partial(rollout, w=w, n_steps=n_steps, record=record)
+  batched = jax.vmap(one, in_axes=(None, 0, 0, 0))
+  return mjx_model, jax.jit(batched)
+
+
+@functools.lru_cache(maxsize=8)
+def _compiled_scenario(setup: Setup, params: Params, physics: Physics, n_steps: int):
+  _, mjx_model = world.build_model(setup, params, physics)
+  w = World(setup, params, physics)
+
+  def one(mjx_model, seed, p_ec, p_ce, pose, ctrl):
+    return rollout(mjx_model, seed, p_ec, p_ce, w, n_steps, record=True, start=(pose, ctrl))
+
+  return mjx_model, jax.jit(one)
+
+
+def run_scenario(setup: Setup, pose, ctrl, n_steps: int, seed: int = 0, p_expl_chain=0.01,
+                 p_chain_expl=0.001, params: Params = Params(), physics: Physics = Physics()):
+  """One scripted trial from a given pose (n, 3) and controller; returns (Outcome, Trace)."""
+  seeds, p_ec, p_ce = validate_batch(setup, params, [seed], p_expl_chain, p_chain_expl, n_steps)
+  mjx_model, fn = _compiled_scenario(setup, params, physics, int(n_steps))
+  outcome, trace = fn(mjx_model, seeds[0], p_ec[0], p_ce[0], jnp.asarray(pose, jnp.float32), ctrl)
+  return jax.tree_util.tree_map(np.asarray, (outcome, trace))
+
+
+def validate_batch(setup: Setup, params: Params, seeds, p_expl_chain, p_chain_expl,
+                   n_steps) -> tuple:
+  """Checks inputs before any compute; returns them as numpy arrays of one length."""
+  setup.check(params)
+  if isinstance(n_steps, bool) or not isinstance(n_steps, (int, np.integer)) or n_steps < 1:
+    raise ValueError(f"n_steps must be an integer >= 1, got {n_steps!r}")
+  seeds = np.asarray(seeds)
+  if seeds.dtype.kind not in "iu":
+    raise ValueError(f"seeds must be integers, got dtype {seeds.dtype}")
+  if seeds.size and (seeds.min() < 0 or seeds.max() >= 2**31):
+    raise ValueError("seeds must lie in [0, 2**31)")
+  p_ec = np.broadcast_to(np.asarray(p_expl_chain, float), seeds.shape)
+  p_ce = np.broadcast_to(np.asarray(p_chain_expl, float), seeds.shape)
+  check_probabilities("P_expl->chain", p_ec)
+  check_probabilities("P_chain->expl", p_ce)
+  if seeds.ndim != 1:
+    raise ValueError(f"seeds must be one-dimensional, got shape {seeds.shape}")
+  return seeds.astype(np.int32), p_ec.astype(np.float32), p_ce.astype(np.float32)
+
+
+def run_batch(setup: Setup, seeds, p_expl_chain, p_chain_expl, n_steps: int,
+              params: Params = Params(), physics: Physics = Physics(), record: bool = False):
+  """Runs one trial per entry of ``seeds`` (probabilities broadcast to its shape).
+
+  Returns an ``Outcome`` of numpy arrays with a leading trial axis (and the ``Trace`` too when
+  ``record``).
+  """
+  seeds, p_ec, p_ce = validate_batch(setup, params, seeds, p_expl_chain, p_chain_expl, n_steps)
+  mjx_model, fn = compiled_batch(setup, params, physics, int(n_steps), record)
+  outcome, trace = fn(mjx_model, jnp.asarray(seeds), jnp.asarray(p_ec), jnp.asarray(p_ce))
+  outcome = Outcome(*(np.asarray(x) for x in outcome))
+  if record:
+    return outcome, jax.tree_util.tree_map(np.asarray, trace)
+  return outcome
+
+
+def outcome_frame(setup: Setup, seeds, p_expl_chain, p_chain_expl, outcome: Outcome,
+                  params: Params = Params()) -> pd.DataFrame:
+  """One row per trial: the setup, its inputs and its measures (SI units)."""
+  seeds = np.asarray(seeds)
+  counts = np.asarray(outcome.state_counts)
+  frame = pd.DataFrame({
+      "strategy": setup.strategy,
+      "n_robots": setup.n_robots,
+      "prey_distance_m": np.nan if setup.prey_distance is None else setup.prey_distance,
+      "p_expl_chain": np.broadcast_to(np.asarray(p_expl_chain, float), seeds.shape),
+      "p_chain_expl": np.broadcast_to(np.asarray(p_chain_expl, float), seeds.shape),
+      "seed": seeds,
+      "n_chains": outcome.n_chains,
+      "max_distance_m": outcome.max_distance,
+      "success": outcome.success,
+      "completion_time_s": outcome.completion_time,
+      "max_penetration_m": outcome.max_penetration,
+      "nan": outcome.nan,
+      "placement_failed": outcome.placement_failed,
+  })
+  for state in State:
+    frame[f"final_{state.name.lower()}"] = counts[:, state]
+  return frame

@@ -1,0 +1,160 @@
+"""Parameters, physics settings and experimental setups, with validation.
+
+Three kinds of input are kept apart:
+  * ``Setup`` (robot count, strategy, prey) and ``Params``/``Physics`` are static: they shape the
+    traced program and the MJX model, so changing one recompiles;
+  * the two swept probabilities are arrays handed to the compiled batch (one compile, whole grid);
+  * the contact physics lives in the MJX model built from ``Setup``, ``Params`` and ``Physics``.
+Every number of ../shared/SPEC.md section 2 is a field here with its default.
+"""
+
+import dataclasses
+import math
+from typing import Optional
+
+STRATEGIES = ("static", "aligning", "moving")
+GRID_PROBABILITIES = (0.001, 0.002, 0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0)
+GOAL_SEARCH_CHAIN_LENGTHS = (3, 4, 5, 6, 7, 8)
+# The thesis labels the six formula distances in steps of 45 cm.
+GOAL_SEARCH_LABELS_CM = (180, 225, 270, 315, 360, 405)
+
+
+@dataclasses.dataclass(frozen=True)
+class Params:
+  """Model parameters (SI units). Defaults: SPEC section 2."""
+
+  r_sbot: float = 0.059
+  body_height: float = 0.06
+  r_nest: float = 0.12
+  r_prey: float = 0.12
+  d_camera: float = 0.50
+  d_chain: float = 0.40
+  d_expl: float = 0.15
+  d_lost: float = 0.10
+  d_merge: float = 0.03  # body gap, not perceived distance (SPEC section 1)
+  v_max: float = 0.075
+  t_control: float = 0.1
+  g_ad: float = 5.0
+  g_mp: float = 1.0
+  g_ac: float = 1.0
+  g_al: float = 1.0
+  g_me: float = 1.0
+  g_mp_last: float = 0.7  # move perpendicular of the last member, moving strategy
+  camera_bins: int = 360
+  n_proximity: int = 16
+  proximity_range: float = 0.10  # from the body edge
+  wheel_separation: float = 0.10
+  robot_mass: float = 0.66
+  camera_distance_noise: float = 0.02  # sd, as a fraction of the distance
+  camera_colour_noise: float = 0.01  # probability of misreading an object's colour
+  proximity_noise: float = 0.02  # sd on each activation
+  r_init: float = 0.50
+
+  def __post_init__(self):
+    positive = ("r_sbot", "body_height", "r_nest", "r_prey", "d_camera", "d_chain", "d_expl",
+                "d_lost", "d_merge", "v_max", "t_control", "proximity_range",
+                "wheel_separation", "robot_mass", "r_init")
+    for name in positive:
+      _require(getattr(self, name) > 0, f"{name} must be > 0, got {getattr(self, name)}")
+    for name in ("g_ad", "g_mp", "g_ac", "g_al", "g_me", "g_mp_last", "camera_distance_noise",
+                 "proximity_noise"):
+      _require(getattr(self, name) >= 0, f"{name} must be >= 0, got {getattr(self, name)}")
+    _require(0 <= self.camera_colour_noise <= 1,
+             f"camera_colour_noise must be in [0, 1], got {self.camera_colour_noise}")
+    for name in ("camera_bins", "n_proximity"):
+      value = getattr(self, name)
+      _require(isinstance(value, int) and value >= 1, f"{name} must be an int >= 1, got {value}")
+    _require(self.r_init > self.r_nest + self.r_sbot,
+             f"r_init ({self.r_init}) must exceed r_nest + r_sbot ({self.r_nest + self.r_sbot})")
+
+  def noise_free(self) -> "Params":
+    """The same parameters with every noise level set to zero."""
+    return dataclasses.replace(self, camera_distance_noise=0.0, camera_colour_noise=0.0,
+                               proximity_noise=0.0)
+
+  def prey_distance(self, chain_length: int) -> float:
+    """Nest edge to prey edge that a chain of ``chain_length`` aligned members just spans."""
+    n = chain_length
+    return n * self.d_chain + (n - 1) * self.r_sbot + self.d_camera
+
+
+@dataclasses.dataclass(frozen=True)
+class Physics:
+  """MJX integration and actuation settings.
+
+  ``timestep`` x ``substeps`` must equal ``Params.t_control``. The defaults were chosen by
+  measurement (tests/test_world.py): with 0.02 s steps, bodies driven into each other at full
+  speed overlap by under 5 mm and forward and yaw speeds settle on the command within one
+  control step; halving the step changed neither result materially and doubled the cost.
+  """
+
+  timestep: float = 0.02
+  substeps: int = 5
+  kv_forward: float = 30.0  # N s/m: velocity-servo gain along the heading
+  kv_lateral: float = 30.0  # N s/m: holds the sideways speed at zero (no side slip)
+  kv_yaw: float = 0.06  # N m s/rad
+  force_forward: float = 2.0  # N, drive force limit
+  force_lateral: float = 6.0  # N, tyre grip limit
+  torque_yaw: float = 0.1  # N m
+  solver_iterations: int = 4
+  ls_iterations: int = 4
+  contact_solref: tuple = (0.02, 1.0)
+  contact_solimp: tuple = (0.95, 0.99, 0.001, 0.5, 2.0)
+
+  def __post_init__(self):
+    _require(self.timestep > 0, f"timestep must be > 0, got {self.timestep}")
+    _require(isinstance(self.substeps, int) and self.substeps >= 1,
+             f"substeps must be an int >= 1, got {self.substeps}")
+    for name in ("kv_forward", "kv_lateral", "kv_yaw", "force_forward", "force_lateral",
+                 "torque_yaw"):
+      _require(getattr(self, name) > 0, f"{name} must be > 0, got {getattr(self, name)}")
+
+
+@dataclasses.dataclass(frozen=True)
+class Setup:
+  """One experimental setup: what a single compiled program simulates.
+
+  ``prey_distance`` is measured from the nest's edge to the prey's edge, in metres; ``None``
+  means no prey (chain formation). The prey sits on the positive x axis.
+  """
+
+  n_robots: int
+  strategy: str
+  prey_distance: Optional[float] = None
+
+  def __post_init__(self):
+    _require(isinstance(self.n_robots, int) and not isinstance(self.n_robots, bool)
+             and self.n_robots >= 1, f"n_robots must be an int >= 1, got {self.n_robots!r}")
+    _require(self.strategy in STRATEGIES,
+             f"unknown strategy {self.strategy!r}; choose one of {', '.join(STRATEGIES)}")
+    if self.prey_distance is not None:
+      _require(math.isfinite(self.prey_distance) and self.prey_distance > 0,
+               "prey_distance (nest edge to prey edge) must be > 0: a prey inside or touching "
+               f"the nest is not a goal; got {self.prey_distance}")
+
+  @property
+  def has_prey(self) -> bool:
+    return self.prey_distance is not None
+
+  def check(self, params: Params) -> None:
+    """Checks that the robots fit the placement disc; raises ValueError if not."""
+    free_area = math.pi * (params.r_init**2 - (params.r_nest + params.r_sbot)**2)
+    robot_area = self.n_robots * math.pi * params.r_sbot**2
+    # Random sequential placement jams near 55% cover; stay well below it.
+    _require(robot_area <= 0.35 * free_area,
+             f"{self.n_robots} robots of radius {params.r_sbot} m do not fit at random within "
+             f"r_init={params.r_init} m of the nest (cover {robot_area / free_area:.0%} > 35%); "
+             "raise r_init")
+
+
+def check_probabilities(name: str, values) -> None:
+  """Swept probabilities must lie in (0, 1]."""
+  import numpy as np
+  values = np.asarray(values, dtype=float)
+  bad = values[~((values > 0) & (values <= 1))]
+  _require(bad.size == 0, f"{name} must lie in (0, 1]; got {bad[:5].tolist()}")
+
+
+def _require(ok: bool, message: str) -> None:
+  if not ok:
+    raise ValueError(message)

@@ -1,0 +1,200 @@
+"""The six-state controller: registers, transition conditions and the transition table as data.
+
+A robot's *mode* refines its state by the ``positioned`` register, because a robot that is
+joining a chain (CHAIN_LAST, LEDs off) obeys other rules than a positioned chain-member. Each
+control step the robot evaluates every condition on its current perception, then the first row
+of ``TABLE`` whose source modes include its mode and whose condition holds fires; if none fires
+the robot keeps its state. SPEC section 5 is the contract; the rows below are its table.
+"""
+
+import dataclasses
+import enum
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from swarmjax.codes import Colour, State, is_chain_member_colour, is_chain_state, \
+  previous_mask, is_robot_colour, successor
+from swarmjax.config import Params
+from swarmjax.perception import Objects
+
+
+class Mode(enum.IntEnum):
+  FORWARD_EXPLORER = 0
+  BACKWARD_EXPLORER = 1
+  JOINING = 2  # CHAIN_LAST, not yet positioned: LEDs off, moving away from its previous member
+  CHAIN_LAST = 3
+  CHAIN_NOT_LAST = 4
+  LOST_CHAIN = 5
+  LOST_ROBOTS = 6
+
+
+class Cond(enum.IntEnum):
+  """Conditions evaluated per robot and step (thesis condition numbers in brackets)."""
+
+  NO_MEMBER_NO_ROBOT = 0  # (6)
+  NO_MEMBER_ROBOT = 1  # (5)
+  JOIN = 2  # (1) exactly one chain-member and u < P_expl->chain
+  GIVE_UP = 3  # joining: more than one chain-member, or the previous member not perceived
+  REACHED = 4  # joining: previous member at >= d_chain
+  NEST = 5  # (9)
+  MERGE = 6  # (3) same colour at body gap < d_merge, clockwise of the previous neighbour
+  LEAVE = 7  # (2) u < P_chain->expl and only the previous colour perceived
+  NEXT = 8  # (7)
+  NO_NEXT = 9  # (8)
+  MEMBER = 10  # (4)
+
+
+class Effect(enum.IntEnum):
+  NONE = 0
+  SAVE = 1  # remember the explorer sub-state before getting lost
+  JOIN = 2  # take the colour after the perceived member's, not positioned
+  POSITION = 3  # light the LEDs
+  UNCHAIN = 4  # leave the chain (or the joining phase)
+  RESTORE = 5  # back to the remembered explorer sub-state
+
+
+M, S, C, E = Mode, State, Cond, Effect
+EXPLORERS = (M.FORWARD_EXPLORER, M.BACKWARD_EXPLORER)
+MEMBERS = (M.CHAIN_LAST, M.CHAIN_NOT_LAST)
+LOST = (M.LOST_CHAIN, M.LOST_ROBOTS)
+# (source modes, condition, target state (None: the remembered sub-state), effect); first match.
+TABLE_ROWS = (
+    (EXPLORERS, C.NO_MEMBER_NO_ROBOT, S.LOST_ROBOTS, E.SAVE),
+    (EXPLORERS, C.NO_MEMBER_ROBOT, S.LOST_CHAIN, E.SAVE),
+    ((M.FORWARD_EXPLORER,), C.JOIN, S.CHAIN_LAST, E.JOIN),
+    ((M.JOINING,), C.GIVE_UP, S.FORWARD_EXPLORER, E.UNCHAIN),
+    ((M.JOINING,), C.REACHED, S.CHAIN_LAST, E.POSITION),
+    ((M.BACKWARD_EXPLORER,), C.NEST, S.FORWARD_EXPLORER, E.NONE),
+    (MEMBERS, C.MERGE, S.BACKWARD_EXPLORER, E.UNCHAIN),
+    (MEMBERS, C.LEAVE, S.BACKWARD_EXPLORER, E.UNCHAIN),
+    (MEMBERS, C.NEXT, S.CHAIN_NOT_LAST, E.NONE),
+    (MEMBERS, C.NO_NEXT, S.CHAIN_LAST, E.NONE),
+    (LOST, C.MEMBER, None, E.RESTORE),
+    (LOST, C.NO_MEMBER_ROBOT, S.LOST_CHAIN, E.NONE),
+    (LOST, C.NO_MEMBER_NO_ROBOT, S.LOST_ROBOTS, E.NONE),
+)
+RESTORE_TARGET = -1
+TABLE_FROM = np.array([[m in row[0] for m in Mode] for row in TABLE_ROWS])  # (rows, modes)
+TABLE_COND = np.array([row[1] for row in TABLE_ROWS], np.int32)
+TABLE_TO = np.array([RESTORE_TARGET if row[2] is None else row[2] for row in TABLE_ROWS],
+                    np.int32)
+TABLE_EFFECT = np.array([row[3] for row in TABLE_ROWS], np.int32)
+
+
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True)
+class Controller:
+  """Per-robot controller registers, each (n,) (or () for one robot).
+
+  state: State code; colour: chain colour (BLUE/GREEN/RED) while in a chain state;
+  positioned: LEDs lit; saved: explorer sub-state held before getting lost;
+  anchor: scene index of the chain-member joined (n for the nest; -1 none), and join_step: the
+  control step of the last join. The last two are bookkeeping for tests and metrics: the
+  controller itself never reads them.
+  """
+
+  state: jax.Array
+  colour: jax.Array
+  positioned: jax.Array
+  saved: jax.Array
+  anchor: jax.Array
+  join_step: jax.Array
+
+
+def initial_controller(n_robots: int) -> Controller:
+  """Every robot starts as a forward explorer."""
+  zeros = jnp.zeros(n_robots, jnp.int32)
+  return Controller(state=zeros + State.FORWARD_EXPLORER, colour=zeros + Colour.NONE,
+                    positioned=jnp.zeros(n_robots, bool), saved=zeros + State.FORWARD_EXPLORER,
+                    anchor=zeros - 1, join_step=zeros - 1)
+
+
+def lit(ctrl: Controller):
+  """Chain-members with their LEDs on."""
+  return is_chain_state(ctrl.state) & ctrl.positioned
+
+
+def led_colour(ctrl: Controller):
+  """The colour others perceive: the chain colour when lit, EXPLORER otherwise."""
+  return jnp.where(lit(ctrl), ctrl.colour, Colour.EXPLORER)
+
+
+def mode(ctrl: Controller):
+  refined = jnp.asarray([M.FORWARD_EXPLORER, M.BACKWARD_EXPLORER, M.CHAIN_LAST,
+                         M.CHAIN_NOT_LAST, M.LOST_CHAIN, M.LOST_ROBOTS], jnp.int32)[ctrl.state]
+  return jnp.where((ctrl.state == State.CHAIN_LAST) & ~ctrl.positioned, M.JOINING, refined)
+
+
+def closest(mask, objects: Objects):
+  """(index, any) of the nearest perceived object within ``mask``."""
+  return jnp.argmin(jnp.where(mask, objects.dist, jnp.inf)), mask.any()
+
+
+def wrap_angle(angle):
+  """To (-pi, pi]."""
+  return jnp.arctan2(jnp.sin(angle), jnp.cos(angle))
+
+
+def conditions(ctrl: Controller, objects: Objects, u, p_expl_chain, p_chain_expl,
+               params: Params):
+  """(len(Cond),) bool for one robot: its registers (scalars) and perception (n_obj,)."""
+  seen, colour = objects.seen, objects.colour
+  member = seen & is_chain_member_colour(colour)
+  robot = seen & is_robot_colour(colour)
+  n_members = member.sum()
+  any_member, any_robot = member.any(), robot.any()
+
+  next_colour = successor(ctrl.colour)
+  prev_mask = previous_mask(ctrl.colour, colour, seen)
+  prev, prev_seen = closest(prev_mask, objects)
+  same = seen & (colour == ctrl.colour)
+  body_gap = objects.dist - params.r_sbot
+  clockwise = wrap_angle(objects.bearing - objects.bearing[prev]) < 0
+  merge = prev_seen & (same & (body_gap < params.d_merge) & clockwise).any()
+  only_prev = prev_seen & jnp.all(~seen | prev_mask)
+
+  values = {
+      C.NO_MEMBER_NO_ROBOT: ~any_member & ~any_robot,
+      C.NO_MEMBER_ROBOT: ~any_member & any_robot,
+      C.JOIN: (n_members == 1) & (u < p_expl_chain),
+      C.GIVE_UP: (n_members > 1) | ~prev_seen,
+      C.REACHED: prev_seen & (objects.dist[prev] >= params.d_chain),
+      C.NEST: (seen & (colour == Colour.NEST)).any(),
+      C.MERGE: merge,
+      C.LEAVE: (u < p_chain_expl) & only_prev,
+      C.NEXT: (seen & (colour == next_colour)).any(),
+      C.NO_NEXT: ~(seen & (colour == next_colour)).any(),
+      C.MEMBER: any_member,
+  }
+  return jnp.stack([values[c] for c in Cond])
+
+
+def transition(ctrl: Controller, objects: Objects, u, p_expl_chain, p_chain_expl, step,
+               params: Params):
+  """One robot's transition (scalars in ``ctrl``; ``objects`` arrays (n_obj,)).
+
+  Returns the new registers and the index of the table row that fired (-1: none).
+  """
+  cond = conditions(ctrl, objects, u, p_expl_chain, p_chain_expl, params)
+  fires = jnp.asarray(TABLE_FROM)[:, mode(ctrl)] & cond[jnp.asarray(TABLE_COND)]
+  row = jnp.argmax(fires)
+  fired = fires.any()
+  effect = jnp.where(fired, jnp.asarray(TABLE_EFFECT)[row], Effect.NONE)
+  target = jnp.asarray(TABLE_TO)[row]
+  target = jnp.where(target == RESTORE_TARGET, ctrl.saved, target)
+  state = jnp.where(fired, target, ctrl.state)
+
+  member = objects.seen & is_chain_member_colour(objects.colour)
+  joined_member = jnp.argmax(member)  # the one chain-member perceived when JOIN fires
+  joins = effect == Effect.JOIN
+  colour = jnp.where(joins, successor(objects.colour[joined_member]), ctrl.colour)
+  positioned = jnp.where(effect == Effect.POSITION, True,
+                         jnp.where((effect == Effect.UNCHAIN) | joins, False, ctrl.positioned))
+  saved = jnp.where(effect == Effect.SAVE, ctrl.state, ctrl.saved)
+  new = Controller(state=state.astype(jnp.int32), colour=colour.astype(jnp.int32),
+                   positioned=positioned, saved=saved.astype(jnp.int32),
+                   anchor=jnp.where(joins, joined_member, ctrl.anchor).astype(jnp.int32),
+                   join_step=jnp.where(joins, step, ctrl.join_step).astype(jnp.int32))
+  return new, jnp.where(fired, row, -1)

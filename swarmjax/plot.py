@@ -1,0 +1,69 @@
+"""Top-down pictures of a trial: nest, prey, robots coloured by LED state, trajectories."""
+
+import numpy as np
+
+from swarmjax import world
+from swarmjax.codes import Colour, State
+from swarmjax.config import Params, Setup
+from swarmjax.trial import Trace
+
+LED_COLOURS = {Colour.EXPLORER: "white", Colour.BLUE: "tab:blue", Colour.GREEN: "tab:green",
+               Colour.RED: "tab:red"}
+CHAIN_STATES = (State.CHAIN_LAST, State.CHAIN_NOT_LAST)
+
+
+def led_colours(trace: Trace, step: int) -> np.ndarray:
+  """(n,) colour codes shown at ``step`` of a single-trial trace."""
+  lit = np.isin(trace.state[step], CHAIN_STATES) & trace.positioned[step]
+  return np.where(lit, trace.colour[step], Colour.EXPLORER)
+
+
+def snapshots(trace: Trace, setup: Setup, params: Params, steps, path, title: str = "",
+              trail: int = 300):
+  """Saves a row of panels, one per control step in ``steps``, to ``path`` (PNG).
+
+  ``trace`` is one trial's (no batch axis). Each panel shows the last ``trail`` steps of every
+  robot's path, the camera range of lit chain-members (dotted) and, in black outline, robots
+  whose LEDs are off.
+  """
+  import matplotlib
+  matplotlib.use("Agg")
+  import matplotlib.pyplot as plt
+  from matplotlib.patches import Circle
+
+  steps = list(steps)
+  fig, axes = plt.subplots(1, len(steps), figsize=(3.6 * len(steps), 3.9), squeeze=False)
+  xy = trace.pose[..., :2]
+  prey = world.prey_position(setup, params)
+  lo = min(xy[..., 0].min(), xy[..., 1].min(), -1.0) - 0.2
+  hi = max(xy[..., 0].max(), xy[..., 1].max(), 1.0) + 0.2
+  if setup.has_prey:
+    hi = max(hi, prey[0] + params.r_prey + 0.1)
+  for ax, step in zip(axes[0], steps):
+    ax.add_patch(Circle((0, 0), params.r_nest, color="gold", zorder=2))
+    if setup.has_prey:
+      ax.add_patch(Circle(tuple(prey), params.r_prey, color="magenta", zorder=2))
+    colours = led_colours(trace, step)
+    start = max(0, step - trail)
+    for i in range(xy.shape[1]):
+      ax.plot(xy[start:step + 1, i, 0], xy[start:step + 1, i, 1], lw=0.6, color="0.6", zorder=1)
+      face = LED_COLOURS.get(Colour(int(colours[i])), "white")
+      ax.add_patch(Circle(tuple(xy[step, i]), params.r_sbot, facecolor=face, edgecolor="black",
+                          lw=0.8, zorder=3))
+      heading = trace.pose[step, i, 2]
+      tip = xy[step, i] + params.r_sbot * np.array([np.cos(heading), np.sin(heading)])
+      ax.plot([xy[step, i, 0], tip[0]], [xy[step, i, 1], tip[1]], color="black", lw=0.8,
+              zorder=4)
+      if colours[i] != Colour.EXPLORER:
+        ax.add_patch(Circle(tuple(xy[step, i]), params.d_camera + params.r_sbot, fill=False,
+                            ls=":", lw=0.5, color=face, zorder=1))
+    ax.set_xlim(lo, hi)
+    ax.set_ylim(lo, hi)
+    ax.set_aspect("equal")
+    ax.set_title(f"t = {step * params.t_control:.0f} s", fontsize=9)
+    ax.tick_params(labelsize=7)
+  if title:
+    fig.suptitle(title, fontsize=10)
+  fig.tight_layout()
+  fig.savefig(path, dpi=110)
+  plt.close(fig)

@@ -1,0 +1,149 @@
+"""The physical world: an MJCF scene per setup, its MJX model, actuation and physics steps.
+
+Each robot is a body with three joints (slide x, slide y, hinge z), so that ``qpos`` holds
+``(x, y, heading)`` per robot and ``qpos.reshape(n, 3)`` is the swarm's pose. Collision
+geometry is a sphere of the body radius at one common height: in planar motion that is exactly
+the contact of two vertical cylinders, and sphere-sphere is an analytic pair in MJX. Nest and prey
+are static world geoms. There is no gravity and no floor: the robots move in the plane and
+only touch each other, the nest and the prey.
+
+Differential drive goes through three velocity servos on a site at the robot's centre, expressed
+in the robot's frame: forward speed and yaw rate follow the wheel command, and a lateral servo
+holds the sideways speed at zero. Each has a force limit, so a robot pushed hard enough by a
+contact yields.
+"""
+
+import contextlib
+import io
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from swarmjax.config import Params, Physics, Setup
+
+with contextlib.redirect_stdout(io.StringIO()):  # MJX prints when the optional Warp is absent
+  import mujoco
+  from mujoco import mjx
+
+N_ACTUATORS_PER_ROBOT = 3  # forward, lateral, yaw
+
+
+def nest_position() -> np.ndarray:
+  """The nest sits at the origin."""
+  return np.zeros(2)
+
+
+def prey_position(setup: Setup, params: Params) -> np.ndarray:
+  """Centre of the prey on the positive x axis (NaN when the setup has none)."""
+  if not setup.has_prey:
+    return np.full(2, np.nan)
+  return np.array([params.r_nest + setup.prey_distance + params.r_prey, 0.0])
+
+
+def build_mjcf(setup: Setup, params: Params, physics: Physics) -> str:
+  """MJCF text of the scene: nest, optional prey, ``setup.n_robots`` differential-drive robots."""
+  z = params.body_height / 2
+  r = params.r_sbot
+  m = params.robot_mass
+  inertia_z = 0.5 * m * r**2  # solid cylinder about its axis
+  inertia_xy = m * (3 * r**2 + params.body_height**2) / 12
+  solref = " ".join(str(v) for v in physics.contact_solref)
+  solimp = " ".join(str(v) for v in physics.contact_solimp)
+  static = [f'<geom name="nest" type="sphere" size="{params.r_nest}" pos="0 0 {z}"/>',
+            f'<geom name="nest_visual" type="cylinder" size="{params.r_nest} {z}" pos="0 0 {z}"'
+            ' contype="0" conaffinity="0" rgba="1 0.85 0 1"/>']
+  if setup.has_prey:
+    px, py = prey_position(setup, params)
+    static.append(f'<geom name="prey" type="sphere" size="{params.r_prey}" pos="{px} {py} {z}"/>')
+    static.append(f'<geom name="prey_visual" type="cylinder" size="{params.r_prey} {z}" '
+                  f'pos="{px} {py} {z}" contype="0" conaffinity="0" rgba="1 0 1 1"/>')
+  bodies, actuators = [], []
+  for i in range(setup.n_robots):
+    bodies.append(f"""
+    <body name="robot{i}" pos="0 0 {z}">
+      <joint name="x{i}" type="slide" axis="1 0 0"/>
+      <joint name="y{i}" type="slide" axis="0 1 0"/>
+      <joint name="heading{i}" type="hinge" axis="0 0 1"/>
+      <inertial pos="0 0 0" mass="{m}" diaginertia="{inertia_xy} {inertia_xy} {inertia_z}"/>
+      <geom name="robot{i}" type="sphere" size="{r}"/>
+      <geom type="cylinder" size="{r} {z}" contype="0" conaffinity="0" rgba=".9 .9 .9 1"/>
+      <site name="drive{i}"/>
+    </body>""")
+    actuators.append(f"""
+    <velocity site="drive{i}" gear="1 0 0 0 0 0" kv="{physics.kv_forward}" forcelimited="true"
+      forcerange="{-physics.force_forward} {physics.force_forward}"/>
+    <velocity site="drive{i}" gear="0 1 0 0 0 0" kv="{physics.kv_lateral}" forcelimited="true"
+      forcerange="{-physics.force_lateral} {physics.force_lateral}"/>
+    <velocity site="drive{i}" gear="0 0 0 0 0 1" kv="{physics.kv_yaw}" forcelimited="true"
+      forcerange="{-physics.torque_yaw} {physics.torque_yaw}"/>""")
+  return f"""<mujoco model="swarmjax-{setup.n_robots}">
+  <option timestep="{physics.timestep}" gravity="0 0 0" integrator="implicitfast"
+    iterations="{physics.solver_iterations}" ls_iterations="{physics.ls_iterations}"/>
+  <default><geom condim="1" solref="{solref}" solimp="{solimp}"/></default>
+  <worldbody>
+    {''.join(static)}{''.join(bodies)}
+  </worldbody>
+  <actuator>{''.join(actuators)}
+  </actuator>
+</mujoco>"""
+
+
+def build_model(setup: Setup, params: Params, physics: Physics):
+  """The MuJoCo model of a setup and its MJX counterpart."""
+  _check_timing(params, physics)
+  model = mujoco.MjModel.from_xml_string(build_mjcf(setup, params, physics))
+  return model, mjx.put_model(model)
+
+
+def _check_timing(params: Params, physics: Physics) -> None:
+  if not np.isclose(physics.timestep * physics.substeps, params.t_control, rtol=1e-6):
+    raise ValueError(f"timestep x substeps ({physics.timestep} x {physics.substeps}) must equal "
+                     f"t_control ({params.t_control})")
+
+
+def initial_data(mjx_model, pose: jax.Array):
+  """MJX data at rest with the robots at ``pose`` (n, 3) = (x, y, heading)."""
+  data = mjx.make_data(mjx_model)
+  return data.replace(qpos=pose.reshape(-1).astype(data.qpos.dtype))
+
+
+def pose(data) -> jax.Array:
+  """(n, 3) array of (x, y, heading)."""
+  return data.qpos.reshape(-1, 3)
+
+
+def drive_command(wheels: jax.Array, params: Params) -> jax.Array:
+  """Wheel speeds (n, 2) = (left, right) in [-1, 1] -> actuator targets (n * 3,).
+
+  Forward speed ``v_max * (l + r) / 2``, yaw rate ``v_max * (r - l) / wheel_separation``,
+  lateral speed 0.
+  """
+  left, right = wheels[:, 0], wheels[:, 1]
+  forward = params.v_max * (left + right) / 2
+  yaw = params.v_max * (right - left) / params.wheel_separation
+  return jnp.stack([forward, jnp.zeros_like(forward), yaw], axis=-1).reshape(-1)
+
+
+def physics_step(mjx_model, data, wheels: jax.Array, params: Params, physics: Physics):
+  """Advances one control step (``physics.substeps`` MJX steps) under constant wheel speeds.
+
+  Returns the new data and the smallest signed distance between any two bodies seen at the
+  substeps (negative: interpenetration), which is ``inf`` for a lone robot without nest contact
+  candidates.
+  """
+  data = data.replace(ctrl=drive_command(wheels, params).astype(data.ctrl.dtype))
+
+  def substep(data, _):
+    data = mjx.step(mjx_model, data)
+    return data, _min_contact_distance(data)
+
+  data, gaps = jax.lax.scan(substep, data, None, length=physics.substeps)
+  return data, gaps.min()
+
+
+def _min_contact_distance(data) -> jax.Array:
+  dist = data._impl.contact.dist  # (n_candidate_contacts,), sphere pairs: exact signed gap
+  if dist.shape[0] == 0:
+    return jnp.asarray(jnp.inf, data.qpos.dtype)
+  return dist.min()

@@ -1,0 +1,35 @@
+"""Shared runs. Compiling an MJX rollout takes ~15 s here, so each compiled batch is built once
+per session and its results serve several tests."""
+
+import functools
+import os
+import sys
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(__file__))
+
+import swarmjax as sj  # noqa: E402
+
+# One batch per strategy: 5 robots, 3,000 steps. Trials 0-7 are the emergent-behaviour seeds at
+# the issue's pair; trials 8-15 spread over the grid to exercise every transition.
+EMERGENT_PAIR = (0.01, 0.001)
+N_EMERGENT = 8
+VARIED_PAIRS = [(1.0, 1.0), (1.0, 0.01), (0.5, 0.5), (0.1, 0.1), (0.05, 1.0), (0.2, 0.002),
+                (0.02, 0.2), (0.002, 0.05)]
+SWARM_STEPS = 3000
+
+
+def swarm_inputs():
+  """(seeds, p_expl_chain, p_chain_expl), 16 trials."""
+  seeds = np.concatenate([np.arange(N_EMERGENT), 100 + np.arange(len(VARIED_PAIRS))])
+  pairs = np.array([EMERGENT_PAIR] * N_EMERGENT + VARIED_PAIRS)
+  return seeds, pairs[:, 0], pairs[:, 1]
+
+
+@functools.lru_cache(maxsize=None)
+def swarm_run(strategy: str):
+  """(setup, outcome, trace) of the 16-trial, 5-robot, 3,000-step batch of one strategy."""
+  setup = sj.Setup(5, strategy)
+  outcome, trace = sj.run_batch(setup, *swarm_inputs(), SWARM_STEPS, record=True)
+  return setup, outcome, trace

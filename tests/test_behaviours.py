@@ -1,0 +1,140 @@
+"""Behaviour vectors against the thesis's equations on hand-made geometry; the wheel map."""
+
+import numpy as np
+import pytest
+
+from scenes import NEST, objects, robot
+from swarmjax.behaviours import behaviour, choose_member, wheel_speeds
+from swarmjax.codes import Colour, State
+from swarmjax.config import Params
+
+P = Params()
+B, G, R, X = Colour.BLUE, Colour.GREEN, Colour.RED, Colour.EXPLORER
+FE, BE = State.FORWARD_EXPLORER, State.BACKWARD_EXPLORER
+CL, CNL = State.CHAIN_LAST, State.CHAIN_NOT_LAST
+QUIET = np.zeros(P.n_proximity, np.float32)
+
+
+def e(a):
+  return np.array([np.cos(a), np.sin(a)])
+
+
+def f_ad(d, a, target):  # eq. 3.1 with the sign its text describes (behaviours module doc)
+  return (d - target) / P.d_camera * e(a)
+
+
+def f_mp(a):  # eq. 3.2
+  return np.array([-np.sin(a), np.cos(a)])
+
+
+def force(ctrl, seen, activation=QUIET, strategy="aligning"):
+  return np.asarray(behaviour(ctrl, seen, activation, strategy, P))
+
+
+def test_adjust_distance_attracts_when_far_repels_when_near():
+  far = force(robot(FE), objects((1, B, 0.40, 0.3)))
+  near = force(robot(FE), objects((1, B, 0.05, 0.3)))
+  assert far @ e(0.3) > 0 and near @ e(0.3) < 0
+
+
+def test_explorer_vector_eq_3_4():
+  seen = objects((1, B, 0.3, 0.7))
+  want = P.g_ad * f_ad(0.3, 0.7, P.d_expl) + P.g_mp * f_mp(0.7)
+  np.testing.assert_allclose(force(robot(FE), seen), want, atol=1e-6)
+
+
+def test_move_perpendicular_circles_clockwise():
+  # Member on the robot's right: going straight ahead orbits it clockwise.
+  np.testing.assert_allclose(f_mp(-np.pi / 2), [1, 0], atol=1e-12)
+  np.testing.assert_allclose(force(robot(FE), objects((1, B, P.d_expl, -np.pi / 2))), [1, 0],
+                             atol=1e-6)
+
+
+def test_avoid_collisions_eq_3_3():
+  activation = QUIET.copy()
+  activation[0], activation[4] = 0.5, 0.25  # ahead, and to the left (90 degrees)
+  seen = objects((1, B, P.d_expl, -np.pi / 2))
+  np.testing.assert_allclose(force(robot(FE), seen, activation), [1 - 0.5, -0.25], atol=1e-6)
+
+
+@pytest.mark.parametrize("a, b, forward_pick, backward_pick", [
+    ((NEST, Colour.NEST), (1, B), 1, NEST),
+    ((NEST, Colour.NEST), (1, G), 1, NEST),
+    ((1, B), (2, G), 2, 1),
+    ((1, G), (2, R), 2, 1),
+    ((1, R), (2, B), 2, 1),
+    ((2, G), (1, B), 2, 1),
+])
+def test_explorer_chooses_member_by_sequence(a, b, forward_pick, backward_pick):
+  seen = objects((a[0], a[1], 0.2, 0.0), (b[0], b[1], 0.3, 1.0))
+  assert choose_member(seen, True)[0] == forward_pick
+  assert choose_member(seen, False)[0] == backward_pick
+
+
+def test_explorer_same_colours_takes_the_closer():
+  seen = objects((1, G, 0.35, 0.0), (2, G, 0.25, 1.0), (3, B, 0.45, 2.0))
+  assert choose_member(seen, True)[0] == 2 and choose_member(seen, False)[0] == 2
+
+
+def test_aligning_member_eqs_3_5_to_3_9():
+  member = robot(CNL, colour=B, positioned=True)
+  seen = objects((NEST, Colour.NEST, 0.35, np.pi), (1, G, 0.42, 0.2), (2, B, 0.3, 1.0))
+  want = (P.g_ad * f_ad(0.35, np.pi, P.d_chain) + P.g_al * (e(np.pi) + e(0.2))
+          + P.g_me * (P.d_camera - 0.3) / P.d_camera * e(1.0))
+  np.testing.assert_allclose(force(member, seen), want, atol=1e-6)
+
+
+def test_member_uses_closest_previous_and_next():
+  member = robot(CNL, colour=G, positioned=True)
+  seen = objects((1, B, 0.45, 0.0), (2, B, 0.38, 0.5), (3, R, 0.44, 2.0), (4, R, 0.41, 3.0))
+  want = P.g_ad * f_ad(0.38, 0.5, P.d_chain) + P.g_al * (e(0.5) + e(3.0))
+  np.testing.assert_allclose(force(member, seen), want, atol=1e-6)
+
+
+def test_moving_last_member_adds_perpendicular_only_without_explorers():
+  last = robot(CL, colour=G, positioned=True)
+  alone = objects((1, B, 0.42, 0.3))
+  base = P.g_ad * f_ad(0.42, 0.3, P.d_chain)
+  np.testing.assert_allclose(force(last, alone, strategy="moving"),
+                             base + P.g_mp_last * f_mp(0.3), atol=1e-6)
+  np.testing.assert_allclose(force(last, alone, strategy="aligning"), base, atol=1e-6)
+  with_explorer = objects((1, B, 0.42, 0.3), (2, X, 0.6, 2.0))
+  np.testing.assert_allclose(force(last, with_explorer, strategy="moving"), base, atol=1e-6)
+
+
+def test_static_member_and_member_without_previous_stand_still():
+  member = robot(CL, colour=G, positioned=True)
+  np.testing.assert_allclose(force(member, objects((1, B, 0.3, 0.3)), strategy="static"), 0)
+  np.testing.assert_allclose(force(member, objects((2, R, 0.3, 0.3))), 0)
+
+
+def test_joining_robot_moves_away_to_d_chain_in_every_strategy():
+  joiner = robot(CL, colour=G, positioned=False)
+  want = P.g_ad * f_ad(0.2, 1.0, P.d_chain)
+  for strategy in ("static", "aligning", "moving"):
+    np.testing.assert_allclose(force(joiner, objects((1, B, 0.2, 1.0)), strategy=strategy), want,
+                               atol=1e-6)
+
+
+def test_lost_chain_eq_3_12_and_lost_robots_stand_still():
+  seen = objects((1, X, 0.3, 0.5), (2, X, 0.05, -2.0))
+  want = P.g_ad * (f_ad(0.3, 0.5, P.d_lost) + f_ad(0.05, -2.0, P.d_lost))
+  np.testing.assert_allclose(force(robot(State.LOST_CHAIN), seen), want, atol=1e-6)
+  np.testing.assert_allclose(force(robot(State.LOST_ROBOTS), seen), 0)
+
+
+@pytest.mark.parametrize("alpha, want", [
+    (0.3, (np.cos(0.6), 1.0)),
+    (2.0, (np.cos(4.0 - np.pi), -1.0)),
+    (3.5, (-1.0, -np.cos(7.0))),
+    (5.0, (1.0, -np.cos(10.0 - np.pi))),
+])
+def test_wheel_map_quadrants(alpha, want):
+  np.testing.assert_allclose(wheel_speeds(0.5 * e(alpha)), 0.5 * np.array(want), atol=1e-6)
+  np.testing.assert_allclose(wheel_speeds(3.0 * e(alpha)), np.array(want), atol=1e-6)
+
+
+def test_wheel_map_straight_and_zero():
+  np.testing.assert_allclose(wheel_speeds(np.array([2.0, 0.0])), [1, 1], atol=1e-6)
+  np.testing.assert_allclose(wheel_speeds(np.array([-0.4, 0.0])), [-0.4, -0.4], atol=1e-6)
+  np.testing.assert_allclose(wheel_speeds(np.zeros(2)), [0, 0], atol=1e-12)

@@ -1,0 +1,150 @@
+"""Each transition rule of SPEC section 5 on hand-made, noise-free perceptions of one robot."""
+
+import numpy as np
+import pytest
+
+from scenes import NEST, PREY, member, objects, robot
+from swarmjax.codes import Colour, State
+from swarmjax.config import Params
+from swarmjax.controller import TABLE_ROWS, transition
+
+P = Params()
+B, G, R, X = Colour.BLUE, Colour.GREEN, Colour.RED, Colour.EXPLORER
+FE, BE = State.FORWARD_EXPLORER, State.BACKWARD_EXPLORER
+CL, CNL = State.CHAIN_LAST, State.CHAIN_NOT_LAST
+LC, LR = State.LOST_CHAIN, State.LOST_ROBOTS
+
+
+def step(ctrl, seen, u=0.5, p_ec=0.1, p_ce=0.1):
+  new, _ = transition(ctrl, seen, np.float32(u), np.float32(p_ec), np.float32(p_ce),
+                      np.int32(7), P)
+  return new
+
+
+def test_table_has_every_state_as_source():
+  sources = {m for row in TABLE_ROWS for m in row[0]}
+  assert len(sources) == 7  # six states, CHAIN_LAST split by `positioned`
+
+
+# Condition 1: exactly one chain-member and u < P_expl->chain.
+def test_cond1_join_the_nest_becomes_blue_unlit():
+  new = step(robot(FE), objects((NEST, Colour.NEST, 0.3, 0.0)), u=0.05, p_ec=0.1)
+  assert new.state == CL and new.colour == B and not new.positioned
+  assert new.anchor == NEST and new.join_step == 7
+
+
+@pytest.mark.parametrize("seen_colour, joined_colour", [(B, G), (G, R), (R, B)])
+def test_cond1_colour_sequence_of_a_joining_robot(seen_colour, joined_colour):
+  new = step(robot(FE), objects((2, seen_colour, 0.3, 1.0), (3, X, 0.2, 2.0)), u=0.0)
+  assert new.state == CL and new.colour == joined_colour and new.anchor == 2
+
+
+def test_cond1_needs_the_draw():
+  assert step(robot(FE), objects((NEST, Colour.NEST, 0.3, 0.0)), u=0.2, p_ec=0.1).state == FE
+
+
+def test_cond1_not_with_two_members():
+  seen = objects((NEST, Colour.NEST, 0.3, 0.0), (1, B, 0.3, 2.0))
+  assert step(robot(FE), seen, u=0.0).state == FE
+
+
+def test_cond1_not_for_backward_explorers():
+  assert step(robot(BE), objects((1, B, 0.3, 0.0)), u=0.0).state == BE
+
+
+# Joining phase (CHAIN_LAST, not positioned).
+def joining(colour=G):
+  return robot(CL, colour=colour, positioned=False)
+
+
+def test_joining_waits_until_d_chain_then_lights():
+  still = step(joining(), objects((1, B, P.d_chain - 0.05, 0.0)))
+  assert still.state == CL and not still.positioned
+  lit = step(joining(), objects((1, B, P.d_chain + 0.01, 0.0)))
+  assert lit.state == CL and lit.positioned and lit.colour == G
+
+
+def test_joining_gives_up_with_two_members():
+  seen = objects((1, B, 0.3, 0.0), (2, R, 0.3, 2.0))
+  assert step(joining(), seen).state == FE
+
+
+def test_joining_gives_up_when_previous_member_lost():
+  new = step(joining(), objects((2, X, 0.3, 0.0)))
+  assert new.state == FE and not new.positioned
+
+
+# Condition 2: P_chain->expl and only the previous colour perceived.
+def test_cond2_tail_leaves():
+  new = step(member(B), objects((NEST, Colour.NEST, 0.4, 0.0)), u=0.05, p_ce=0.1)
+  assert new.state == BE and not new.positioned
+
+
+@pytest.mark.parametrize("extra", [(2, X, 0.3, 1.0), (2, G, 0.4, 3.0), (PREY, Colour.PREY, 0.4, 2.0),
+                                   (2, B, 0.4, 2.0)])
+def test_cond2_blocked_by_anything_but_the_previous_colour(extra):
+  new = step(member(B), objects((NEST, Colour.NEST, 0.4, 0.0), extra), u=0.0, p_ce=1.0)
+  assert new.state in (CL, CNL)
+
+
+def test_cond2_needs_the_draw():
+  assert step(member(G), objects((1, B, 0.4, 0.0)), u=0.5, p_ce=0.1).state == CL
+
+
+# Condition 3: merging, the clockwise member leaves.
+@pytest.mark.parametrize("bearing, leaves", [(-0.5, True), (0.5, False)])
+def test_cond3_merge_clockwise_member_leaves(bearing, leaves):
+  gap = P.d_merge - 0.01
+  seen = objects((NEST, Colour.NEST, 0.4, 0.0), (2, B, P.r_sbot + gap, bearing))
+  new = step(member(B), seen, u=0.9, p_ce=0.001)
+  assert (new.state == BE) == leaves
+
+
+def test_cond3_not_beyond_d_merge():
+  seen = objects((NEST, Colour.NEST, 0.4, 0.0), (2, B, P.r_sbot + P.d_merge + 0.01, -0.5))
+  assert step(member(B), seen, u=0.9).state == CL
+
+
+# Conditions 4, 5, 6.
+def test_cond5_explorer_without_members_is_lost_chain():
+  new = step(robot(FE), objects((2, X, 0.3, 0.0)))
+  assert new.state == LC and new.saved == FE
+
+
+def test_cond6_explorer_alone_is_lost_robots():
+  new = step(robot(BE), objects((PREY, Colour.PREY, 0.3, 0.0)))
+  assert new.state == LR and new.saved == BE
+
+
+@pytest.mark.parametrize("saved", [FE, BE])
+def test_cond4_lost_robot_resumes_its_explorer_state(saved):
+  new = step(robot(LC, saved=saved), objects((1, G, 0.3, 0.0)))
+  assert new.state == saved
+
+
+def test_lost_robots_switch_between_lost_states():
+  assert step(robot(LR), objects((2, X, 0.3, 0.0))).state == LC
+  assert step(robot(LC), objects()).state == LR
+
+
+def test_chain_members_never_get_lost():
+  assert step(member(G), objects()).state == CL
+  assert step(member(G, CNL), objects((2, X, 0.2, 0.0))).state == CL
+
+
+# Conditions 7, 8, 9.
+def test_cond7_cond8_last_or_not_last():
+  assert step(member(B), objects((NEST, Colour.NEST, 0.4, 0.0), (2, G, 0.4, 3.0))).state == CNL
+  assert step(member(B, CNL), objects((NEST, Colour.NEST, 0.4, 0.0))).state == CL
+  # Red's next colour is blue.
+  assert step(member(R), objects((1, G, 0.4, 0.0), (2, B, 0.4, 3.0))).state == CNL
+
+
+def test_cond9_backward_explorer_turns_forward_at_the_nest():
+  assert step(robot(BE), objects((NEST, Colour.NEST, 0.3, 0.0))).state == FE
+  assert step(robot(BE), objects((1, B, 0.3, 0.0))).state == BE
+
+
+def test_later_blue_member_takes_red_as_previous():
+  # A blue member after a red one (no nest in view) is positioned relative to the red.
+  assert step(joining(B), objects((2, R, P.d_chain + 0.01, 0.0))).positioned

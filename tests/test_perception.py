@@ -1,0 +1,118 @@
+"""Camera (occlusion, distance, bearing, range, noise), proximity, and the trial's metrics on
+hand-built geometry."""
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from scenes import member, swarm
+from swarmjax import metrics
+from swarmjax.codes import Colour, N_COLOURS, State
+from swarmjax.config import Params, Setup
+from swarmjax.perception import Scene, add_camera_noise, camera, proximity
+from swarmjax.trial import World, make_scene, observe
+
+P = Params()
+R_S = P.r_sbot
+
+
+def scene(robots, nest=(0.0, 0.0), prey=None, colours=None):
+  """Scene of robots at (x, y) positions (LEDs off unless ``colours``), a nest and a prey."""
+  n = len(robots)
+  centre = np.array(list(robots) + [nest, prey if prey is not None else (1e6, 1e6)], np.float32)
+  colour = list(colours or [Colour.EXPLORER] * n) + [Colour.NEST, Colour.PREY]
+  return Scene(centre=jnp.asarray(centre),
+               radius=jnp.asarray([R_S] * n + [P.r_nest, P.r_prey], jnp.float32),
+               colour=jnp.asarray(colour, jnp.int32),
+               present=jnp.asarray([True] * (n + 1) + [prey is not None]))
+
+
+def look(sc, index=0, heading=0.0):
+  pose = jnp.array([*np.asarray(sc.centre[index]), heading], jnp.float32)
+  return jax.tree_util.tree_map(np.asarray, camera(index, pose, sc, P))
+
+
+def test_distance_is_to_the_perimeter_and_bearing_relative_to_heading():
+  sc = scene([(0.0, 0.5)], nest=(0.0, 0.0))
+  seen = look(sc, heading=0.0)
+  nest = 1
+  assert seen.seen[nest]
+  assert abs(seen.dist[nest] - (0.5 - P.r_nest)) < 1e-3
+  assert abs(seen.bearing[nest] - (-np.pi / 2)) < 1e-3
+  turned = look(sc, heading=-np.pi / 2)
+  assert abs(turned.bearing[nest]) < 1e-3
+
+
+def test_occlusion_hides_a_robot_behind_another():
+  hidden = look(scene([(0.0, 0.0), (0.2, 0.0), (0.4, 0.0)], nest=(-3.0, 0.0)))
+  assert hidden.seen[1] and not hidden.seen[2]
+  visible = look(scene([(0.0, 0.0), (0.2, 0.0), (0.35, 0.25)], nest=(-3.0, 0.0)))
+  assert visible.seen[1] and visible.seen[2]
+
+
+def test_nothing_beyond_camera_range():
+  near = look(scene([(0.0, 0.0), (P.d_camera + R_S - 0.01, 0.0)], nest=(-3.0, 0.0)))
+  far = look(scene([(0.0, 0.0), (P.d_camera + R_S + 0.01, 0.0)], nest=(-3.0, 0.0)))
+  assert near.seen[1] and not far.seen[1]
+  assert not near.seen[0]  # never itself
+  assert not near.seen[3]  # absent prey
+
+
+def test_camera_noise_levels():
+  truth = camera(0, jnp.zeros(3), scene([(0.0, 0.0), (0.3, 0.0), (-0.2, 0.2)]), P)
+  palette = jnp.asarray(np.isin(np.arange(N_COLOURS), [1, 2, 3, 4, 5]))
+  key = jax.random.key(0)
+  quiet = add_camera_noise(key, truth, palette, P.noise_free())
+  np.testing.assert_array_equal(quiet.dist, truth.dist)
+  np.testing.assert_array_equal(quiet.colour, truth.colour)
+  always = add_camera_noise(key, truth, palette, dataclasses.replace(P, camera_colour_noise=1.0))
+  seen = np.asarray(truth.seen)
+  flipped = np.asarray(always.colour)[seen]
+  assert np.all(flipped != np.asarray(truth.colour)[seen]) and np.all(np.asarray(palette)[flipped])
+  noisy = jax.vmap(lambda k: add_camera_noise(k, truth, palette, P).dist)(
+      jax.random.split(key, 2000))
+  rel = np.asarray(noisy)[:, 1] / float(truth.dist[1]) - 1
+  assert abs(rel.std() - P.camera_distance_noise) < 0.003
+
+
+@pytest.mark.parametrize("gap, want", [(0.0, 1.0), (0.05, 0.5), (0.12, 0.0)])
+def test_proximity_activation_falls_linearly_with_the_gap(gap, want):
+  sc = scene([(0.0, 0.0), (2 * R_S + gap, 0.0)], nest=(-3.0, 0.0))
+  activation = np.asarray(proximity(0, jnp.zeros(3), sc, P))
+  assert abs(activation[0] - want) < 1e-4
+  assert np.all(activation[4:13] == 0)  # nothing to the left, behind or right
+
+
+def chain_world(prey_distance):
+  """Nest, then blue, green, red spaced d_chain along +x, and a prey ``prey_distance`` away."""
+  setup = Setup(4, "static", prey_distance=prey_distance)
+  w = World(setup, P, None)
+  step = P.d_chain + R_S
+  xs = [P.r_nest + P.d_chain + k * step for k in range(3)]
+  pose = jnp.array([[x, 0.0, 0.0] for x in xs] + [[0.3, -0.6, 0.0]], jnp.float32)
+  ctrl = swarm(member(Colour.BLUE, State.CHAIN_NOT_LAST), member(Colour.GREEN, State.CHAIN_NOT_LAST),
+               member(Colour.RED), member(Colour.NONE, State.FORWARD_EXPLORER))
+  truth = observe(pose, make_scene(pose, ctrl, w), w)
+  return ctrl, truth, pose
+
+
+def test_chain_of_three_connects_and_reaches_prey_at_the_formula_distance():
+  d_prey = P.prey_distance(3)
+  ctrl, truth, pose = chain_world(d_prey - 0.01)
+  np.testing.assert_array_equal(metrics.connected_members(ctrl, truth), [True, True, True, False])
+  assert metrics.n_chains(ctrl, truth) == 1
+  assert bool(metrics.goal_reached(ctrl, truth))
+  assert abs(metrics.max_distance(ctrl, truth, pose[:, :2], jnp.zeros(2)) - pose[2, 0]) < 1e-6
+  _, truth_far, _ = chain_world(d_prey + 0.02)
+  assert not bool(metrics.goal_reached(ctrl, truth_far))
+
+
+def test_broken_link_disconnects_the_tail():
+  ctrl, truth, pose = chain_world(P.prey_distance(3) - 0.01)
+  broken = dataclasses.replace(ctrl, positioned=jnp.array([True, False, True, False]))
+  np.testing.assert_array_equal(metrics.connected_members(broken, truth), [True, False, False,
+                                                                           False])
+  assert not bool(metrics.goal_reached(broken, truth))
