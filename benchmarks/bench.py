@@ -1,0 +1,120 @@
+"""Trials per second of swarmjax batches: compile time apart from steady-state run time.
+
+    python benchmarks/bench.py --robots 10 --strategy moving --prey-cm 270 --steps 10000 \
+        --batch 1024 4096
+
+Writes one JSON per (setup, batch) to --out (default results/bench/) and prints a table.
+"""
+
+import argparse
+import datetime
+import json
+import os
+import platform
+import subprocess
+import sys
+import time
+
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
+
+import jax  # noqa: E402
+import jax.numpy as jnp  # noqa: E402
+import numpy as np  # noqa: E402
+
+import swarmjax as sj  # noqa: E402
+from swarmjax import config  # noqa: E402
+
+
+def git_commit() -> str:
+  try:
+    return subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
+                          cwd=os.path.dirname(__file__), check=True).stdout.strip()
+  except (OSError, subprocess.CalledProcessError):
+    return "unknown"
+
+
+def prey_distance_m(label_cm, params):
+  if label_cm is None:
+    return None
+  labels = dict(zip(config.GOAL_SEARCH_LABELS_CM, config.GOAL_SEARCH_CHAIN_LENGTHS))
+  if label_cm in labels:
+    return params.prey_distance(labels[label_cm])
+  return label_cm / 100
+
+
+def bench_one(setup, batch, steps, params, physics, repeats):
+  """Compiles once, then times ``repeats`` runs of one batch; returns a result dict."""
+  mjx_model, fn = sj.compiled_batch(setup, params, physics, steps)
+  seeds = jnp.arange(batch, dtype=jnp.int32)
+  grid = np.array(config.GRID_PROBABILITIES, np.float32)
+  p_ec = jnp.asarray(np.resize(np.repeat(grid, 10), batch))
+  p_ce = jnp.asarray(np.resize(np.tile(grid, 10), batch))
+  t0 = time.perf_counter()
+  compiled = fn.lower(mjx_model, seeds, p_ec, p_ce).compile()
+  compile_s = time.perf_counter() - t0
+  times = []
+  for _ in range(repeats):
+    t0 = time.perf_counter()
+    outcome, _ = compiled(mjx_model, seeds, p_ec, p_ce)
+    jax.block_until_ready(outcome)
+    times.append(time.perf_counter() - t0)
+  run_s = float(np.median(times))
+  return {
+      "device": str(jax.devices()[0].device_kind), "platform": jax.default_backend(),
+      "n_devices": 1, "jax": jax.__version__, "mujoco": sj.world.mujoco.__version__,
+      "swarmjax": sj.__version__, "git_commit": git_commit(), "host": platform.node(),
+      "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+      "setup": {"n_robots": setup.n_robots, "strategy": setup.strategy,
+                "prey_distance_m": setup.prey_distance},
+      "physics": {"timestep": physics.timestep, "substeps": physics.substeps,
+                  "solver_iterations": physics.solver_iterations,
+                  "ls_iterations": physics.ls_iterations},
+      "batch": batch, "steps": steps, "repeats": repeats, "run_s": run_s, "run_s_all": times,
+      "compile_s": compile_s, "trials_per_s": batch / run_s,
+      "robot_steps_per_s": batch * steps * setup.n_robots / run_s,
+      "nan_trials": int(np.asarray(outcome.nan).sum()),
+      "max_penetration_m": float(np.asarray(outcome.max_penetration).max()),
+  }
+
+
+def main(argv=None):
+  parser = argparse.ArgumentParser(description=__doc__,
+                                   formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+  parser.add_argument("--robots", type=int, nargs="+", default=[10])
+  parser.add_argument("--strategy", default="moving", choices=config.STRATEGIES)
+  parser.add_argument("--prey-cm", type=float, default=270.0,
+                      help="prey label (180..405) or nest-edge to prey-edge cm; <=0: no prey")
+  parser.add_argument("--steps", type=int, default=10_000)
+  parser.add_argument("--batch", type=int, nargs="+", default=[1024])
+  parser.add_argument("--repeats", type=int, default=1)
+  parser.add_argument("--substeps", type=int, default=sj.Physics().substeps)
+  parser.add_argument("--r-init", type=float, default=sj.Params().r_init,
+                      help="placement radius (larger swarms need more room)")
+  parser.add_argument("--out", default=os.path.join(os.path.dirname(__file__), "..", "results",
+                                                    "bench"))
+  args = parser.parse_args(argv)
+  params = sj.Params(r_init=args.r_init)
+  physics = sj.Physics(timestep=params.t_control / args.substeps, substeps=args.substeps)
+  label = None if args.prey_cm <= 0 else (int(args.prey_cm) if args.prey_cm.is_integer()
+                                          else args.prey_cm)
+  os.makedirs(args.out, exist_ok=True)
+  rows = []
+  for n in args.robots:
+    setup = sj.Setup(n, args.strategy, prey_distance_m(label, params))
+    for batch in args.batch:
+      result = bench_one(setup, batch, args.steps, params, physics, args.repeats)
+      result["prey_label_cm"] = label
+      stamp = datetime.datetime.now().strftime("%Y%m%dT%H%M%S")
+      name = f"{stamp}-{result['platform']}-n{n}-{args.strategy}-b{batch}-s{args.steps}.json"
+      with open(os.path.join(args.out, name), "w") as f:
+        json.dump(result, f, indent=1)
+      rows.append(result)
+      print(f"n={n:3d} batch={batch:6d} steps={args.steps:6d} compile={result['compile_s']:7.1f}s "
+            f"run={result['run_s']:8.2f}s trials/s={result['trials_per_s']:9.2f} "
+            f"robot-steps/s={result['robot_steps_per_s']:.3e} nan={result['nan_trials']}",
+            flush=True)
+  return rows
+
+
+if __name__ == "__main__":
+  main()

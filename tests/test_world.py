@@ -1,0 +1,64 @@
+"""Physics choices justified: interpenetration stays under 5 mm when robots drive at full speed
+into each other or into the nest, and the drive tracks the wheel command within a control step."""
+
+import functools
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from swarmjax import world
+from swarmjax.config import Params, Physics, Setup
+
+P, PH = Params(), Physics()
+MAX_PENETRATION = 0.005
+
+
+@functools.lru_cache(maxsize=None)
+def stepper():
+  _, mjx_model = world.build_model(Setup(3, "static"), P, PH)
+  step = jax.jit(lambda m, d, wheels: world.physics_step(m, d, wheels, P, PH))
+  return mjx_model, step
+
+
+def drive(pose, wheels, n_steps):
+  """Holds constant wheel speeds; returns the final data and each control step's smallest gap."""
+  mjx_model, step = stepper()
+  data = world.initial_data(mjx_model, jnp.asarray(pose, jnp.float32))
+  gaps = []
+  for _ in range(n_steps):
+    data, gap = step(mjx_model, data, jnp.asarray(wheels, jnp.float32))
+    gaps.append(float(gap))
+  return data, np.array(gaps)
+
+
+def test_full_speed_collisions_stay_within_5mm():
+  # Robots 0 and 1 head-on at full speed; robot 2 drives into the nest for 15 s.
+  pose = [[0.3, 0.6, 0.0], [0.7, 0.6, np.pi], [0.5, 0.0, np.pi]]
+  data, gaps = drive(pose, np.ones((3, 2)), 150)
+  assert gaps.min() > -MAX_PENETRATION
+  assert gaps[:5].min() > 0  # they started apart
+  xy = np.asarray(world.pose(data))[:, :2]
+  assert np.linalg.norm(xy[0] - xy[1]) > 2 * P.r_sbot - MAX_PENETRATION
+  assert np.linalg.norm(xy[2]) > P.r_nest + P.r_sbot - MAX_PENETRATION
+
+
+def test_drive_tracks_the_command_without_side_slip():
+  pose = [[0.0, 2.0, 0.3], [2.0, 0.0, 1.0], [-2.0, 0.0, 2.0]]
+  wheels = np.array([[1.0, 1.0], [0.0, 1.0], [-1.0, 1.0]])
+  data, _ = drive(pose, wheels, 2)
+  qpos, qvel = np.asarray(data.qpos).reshape(3, 3), np.asarray(data.qvel).reshape(3, 3)
+  heading = qpos[:, 2]
+  forward = qvel[:, 0] * np.cos(heading) + qvel[:, 1] * np.sin(heading)
+  lateral = -qvel[:, 0] * np.sin(heading) + qvel[:, 1] * np.cos(heading)
+  want_forward = P.v_max * wheels.mean(1)
+  want_yaw = P.v_max * (wheels[:, 1] - wheels[:, 0]) / P.wheel_separation
+  np.testing.assert_allclose(forward, want_forward, atol=0.03 * P.v_max)
+  np.testing.assert_allclose(qvel[:, 2], want_yaw, atol=0.03 * 1.5)
+  assert np.abs(lateral).max() < 0.02 * P.v_max
+
+
+def test_timestep_must_match_the_control_step():
+  with pytest.raises(ValueError, match="t_control"):
+    world.build_model(Setup(2, "static"), P, Physics(timestep=0.02, substeps=4))
