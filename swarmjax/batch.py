@@ -103,6 +103,7 @@ def outcome_frame(setup: Setup, seeds, p_expl_chain, p_chain_expl, outcome: Outc
       "seed": seeds,
       "n_chains": outcome.n_chains,
       "max_distance_m": outcome.max_distance,
+      "chain_length": outcome.chain_length,
       "success": outcome.success,
       "completion_time_s": outcome.completion_time,
       "max_penetration_m": outcome.max_penetration,

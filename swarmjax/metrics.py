@@ -14,8 +14,9 @@ from swarmjax.controller import Controller, led_colour, lit
 from swarmjax.perception import Objects
 
 
-def connected_members(ctrl: Controller, objects: Objects):
-  """(n,) bool: lit chain-members linked to the nest. ``objects`` is the swarm's (n, n_obj)."""
+def chain_depth(ctrl: Controller, objects: Objects):
+  """(n,) int: fewest links from each lit chain-member to the nest (1 for a blue that sees it),
+  0 for members not connected. ``objects`` is the swarm's noise-free view (n, n_obj)."""
   n = ctrl.state.shape[0]
   is_lit = lit(ctrl)
   colour = led_colour(ctrl)
@@ -24,10 +25,17 @@ def connected_members(ctrl: Controller, objects: Objects):
   robots_seen = objects.seen[:, :n] & (objects.colour[:, :n] == predecessor(colour)[:, None])
   link = is_lit[:, None] & is_lit[None, :] & robots_seen  # (n, n): i links to j
 
-  def grow(_, connected):
-    return root | (link & connected[None, :]).any(1)
+  def grow(_, depth):
+    reach = link & (depth[None, :] > 0)
+    longer = 1 + jnp.max(jnp.where(reach, depth[None, :], 0), axis=1)
+    return jnp.where((depth == 0) & reach.any(1), longer, depth)
 
-  return jax.lax.fori_loop(0, n, grow, root)
+  return jax.lax.fori_loop(0, n - 1, grow, root.astype(jnp.int32))
+
+
+def connected_members(ctrl: Controller, objects: Objects):
+  """(n,) bool: lit chain-members linked to the nest."""
+  return chain_depth(ctrl, objects) > 0
 
 
 def n_chains(ctrl: Controller, objects: Objects):

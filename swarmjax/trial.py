@@ -54,7 +54,7 @@ class World:
 class Trace(NamedTuple):
   """Per-step record of a trial (leading axis: control step), taken before each step acts.
 
-  pose (T, n, 3); state, colour, positioned, anchor, join_step (T, n); row: table row that
+  pose (T, n, 3); state, colour, positioned, saved, anchor, join_step (T, n); row: table row that
   fired at the step (T, n) (-1 none); wheels (T, n, 2); min_gap (T,) smallest body gap over
   the step's substeps (m, negative = overlap); seen (T, n, n_obj) noise-free visibility.
   """
@@ -63,6 +63,7 @@ class Trace(NamedTuple):
   state: jax.Array
   colour: jax.Array
   positioned: jax.Array
+  saved: jax.Array
   anchor: jax.Array
   join_step: jax.Array
   row: jax.Array
@@ -72,10 +73,16 @@ class Trace(NamedTuple):
 
 
 class Outcome(NamedTuple):
-  """Per-trial results (scalars; state_counts (N_STATES,))."""
+  """Per-trial results (scalars; state_counts (N_STATES,)), at the end unless said otherwise.
+
+  chain_length: members of the longest connected chain; completion_time: first time (s) a
+  connected member saw the prey, the horizon when never; max_penetration: deepest overlap of
+  two bodies over the whole trial (m).
+  """
 
   n_chains: jax.Array
   max_distance: jax.Array
+  chain_length: jax.Array
   success: jax.Array
   completion_time: jax.Array
   max_penetration: jax.Array
@@ -184,7 +191,7 @@ def rollout(mjx_model, seed, p_expl_chain, p_chain_expl, w: World, n_steps: int,
     data, gap = world.physics_step(mjx_model, data, wheels, p, w.physics)
     nan = nan | jnp.isnan(data.qpos).any() | jnp.isnan(data.qvel).any()
     trace = Trace(pose=pose, state=ctrl.state, colour=ctrl.colour, positioned=ctrl.positioned,
-                  anchor=ctrl.anchor, join_step=ctrl.join_step, row=rows, wheels=wheels,
+                  saved=ctrl.saved, anchor=ctrl.anchor, join_step=ctrl.join_step, row=rows, wheels=wheels,
                   min_gap=gap, seen=truth.seen) if record else None
     return (data, new_ctrl, success_step, jnp.minimum(min_gap, gap), nan), trace
 
@@ -202,6 +209,7 @@ def rollout(mjx_model, seed, p_expl_chain, p_chain_expl, w: World, n_steps: int,
   outcome = Outcome(
       n_chains=metrics.n_chains(ctrl, truth).astype(jnp.int32),
       max_distance=metrics.max_distance(ctrl, truth, pose[:, :2], nest_centre),
+      chain_length=metrics.chain_depth(ctrl, truth).max(),
       success=success,
       completion_time=jnp.where(success, success_step, n_steps) * p.t_control,
       max_penetration=jnp.maximum(-min_gap, 0.0),

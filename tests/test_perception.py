@@ -103,6 +103,7 @@ def test_chain_of_three_connects_and_reaches_prey_at_the_formula_distance():
   d_prey = P.prey_distance(3)
   ctrl, truth, pose = chain_world(d_prey - 0.01)
   np.testing.assert_array_equal(metrics.connected_members(ctrl, truth), [True, True, True, False])
+  np.testing.assert_array_equal(metrics.chain_depth(ctrl, truth), [1, 2, 3, 0])
   assert metrics.n_chains(ctrl, truth) == 1
   assert bool(metrics.goal_reached(ctrl, truth))
   assert abs(metrics.max_distance(ctrl, truth, pose[:, :2], jnp.zeros(2)) - pose[2, 0]) < 1e-6

@@ -1,0 +1,139 @@
+"""Per-step invariants of whole swarms, determinism and trial independence, and emergent
+behaviour: 5 robots, every strategy, the default (noisy) model unless said otherwise."""
+
+import dataclasses
+import functools
+
+import numpy as np
+import pytest
+
+import swarmjax as sj
+from chains import bends, tail_rotation
+from conftest import N_EMERGENT, swarm_run
+from swarmjax.codes import SUCCESSOR, Colour, State
+
+FE, BE = State.FORWARD_EXPLORER, State.BACKWARD_EXPLORER
+CL, CNL = State.CHAIN_LAST, State.CHAIN_NOT_LAST
+LC, LR = State.LOST_CHAIN, State.LOST_ROBOTS
+# Written from SPEC section 5 independently of the controller's table.
+ALLOWED = {FE: {FE, CL, LC, LR}, BE: {BE, FE, LC, LR}, CL: {CL, CNL, FE, BE},
+           CNL: {CNL, CL, BE}, LC: {LC, LR, FE, BE}, LR: {LR, LC, FE, BE}}
+
+
+def trial(trace, b):
+  return type(trace)(*(x[b] for x in trace))
+
+
+@pytest.mark.parametrize("strategy", sj.STRATEGIES)
+def test_no_nan_no_overlap_wheels_in_range(strategy):
+  _, outcome, trace = swarm_run(strategy)
+  assert not outcome.nan.any() and np.isfinite(trace.pose).all()
+  assert trace.min_gap.min() > -0.005
+  assert outcome.max_penetration.max() < 0.005
+  assert np.abs(trace.wheels).max() <= 1.0
+  assert not outcome.placement_failed.any()
+
+
+@pytest.mark.parametrize("strategy", sj.STRATEGIES)
+def test_state_changes_follow_the_table(strategy):
+  _, _, trace = swarm_run(strategy)
+  before, after = trace.state[:, :-1], trace.state[:, 1:]
+  for src, targets in ALLOWED.items():
+    moved_to = np.unique(after[before == src])
+    assert set(moved_to.tolist()) <= {int(t) for t in targets}, (State(src), moved_to)
+  pos_before, pos_after = trace.positioned[:, :-1], trace.positioned[:, 1:]
+  joining = (before == CL) & ~pos_before
+  assert set(np.unique(after[joining]).tolist()) <= {int(CL), int(FE)}
+  assert not (pos_after & ~pos_before & (after != CL)).any()  # LEDs light up only as CHAIN_LAST
+  assert not ((trace.state == CNL) & ~trace.positioned).any()
+  assert not (((before == FE) & (after == CL)) & pos_after).any()  # joiners start unlit
+  lost = np.isin(before, [LC, LR]) & np.isin(after, [FE, BE])
+  assert (after[lost] == trace.saved[:, :-1][lost]).all()  # back to the remembered sub-state
+  # Every kind of transition happens somewhere in the batch.
+  assert {(s, t) for s, t in zip(before[before != after], after[before != after])} >= {
+      (FE, CL), (CL, FE), (CL, BE), (CL, CNL), (CNL, CL), (BE, FE)}
+
+
+@functools.lru_cache(maxsize=None)
+def noise_free_run(strategy, seeds=(0, 1, 2, 3), pairs=((1.0, 0.01), (0.2, 0.05), (0.5, 0.002),
+                                                        (0.05, 0.5))):
+  p = np.array(pairs)
+  return sj.run_batch(sj.Setup(5, strategy), np.array(seeds), p[:, 0], p[:, 1], 600,
+                      params=sj.Params().noise_free(), record=True)
+
+
+@pytest.mark.parametrize("strategy", sj.STRATEGIES)
+def test_lit_members_follow_their_previous_members_colour(strategy):
+  """Noise-free (a misread colour may legitimately start a wrong join in the noisy model)."""
+  _, trace = noise_free_run(strategy)
+  n = trace.state.shape[-1]
+  checked = 0
+  for b in range(trace.state.shape[0]):
+    for t in range(trace.state.shape[1]):
+      lit = np.isin(trace.state[b, t], [CL, CNL]) & trace.positioned[b, t]
+      for i in np.flatnonzero(lit):
+        a, joined = trace.anchor[b, t, i], trace.join_step[b, t]
+        if a == n:
+          assert trace.colour[b, t, i] == Colour.BLUE
+        elif lit[a] and joined[a] < joined[i]:
+          assert trace.colour[b, t, i] == SUCCESSOR[trace.colour[b, t, a]]
+        else:
+          continue
+        checked += 1
+  assert checked > 100
+
+
+@pytest.mark.parametrize("strategy", sj.STRATEGIES)
+def test_same_seed_repeats_and_trials_do_not_influence_each_other(strategy):
+  outcome, trace = noise_free_run(strategy)
+  # Trial 0 again, now beside other companions (and trial 2's seed with another pair).
+  again, trace2 = noise_free_run(strategy, seeds=(0, 7, 2, 9),
+                                 pairs=((1.0, 0.01), (0.01, 0.01), (1.0, 1.0), (0.1, 0.1)))
+  for field in trace._fields:
+    np.testing.assert_array_equal(getattr(trace, field)[0], getattr(trace2, field)[0],
+                                  err_msg=field)
+  for a, b in zip(outcome, again):
+    np.testing.assert_array_equal(a[0], b[0])
+  # Common random numbers: same seed, same start, whatever the pair.
+  np.testing.assert_array_equal(trace.pose[2, 0], trace2.pose[2, 0])
+  assert not np.array_equal(trace.pose[2, -1], trace2.pose[2, -1])
+
+
+def test_trial_alone_equals_trial_in_batch():
+  outcome, trace = noise_free_run("moving")
+  alone, trace1 = sj.run_batch(sj.Setup(5, "moving"), [0], 1.0, 0.01, 600,
+                               params=sj.Params().noise_free(), record=True)
+  np.testing.assert_array_equal(trace1.state[0], trace.state[0])
+  np.testing.assert_allclose(trace1.pose[0], trace.pose[0], atol=1e-5)
+
+
+# Emergent behaviour: 8 seeds at P_expl->chain = 0.01, P_chain->expl = 0.001, 3,000 steps.
+def test_moving_chains_grow_and_turn_clockwise():
+  _, outcome, trace = swarm_run("moving")
+  long_chains = outcome.chain_length[:N_EMERGENT] >= 3
+  assert long_chains.sum() >= 5, outcome.chain_length[:N_EMERGENT]
+  turned = np.array([tail_rotation(trial(trace, b)) for b in range(N_EMERGENT)])
+  assert (turned < 0).sum() >= 6, turned  # clockwise: negative angle about the nest
+  assert turned.sum() < -2 * np.pi / 4
+
+
+def mean_bend(strategy):
+  _, _, trace = swarm_run(strategy)
+  angles = [a for b in range(N_EMERGENT) for t in range(2000, 3000, 50)
+            for a in bends(trial(trace, b), t)]
+  assert len(angles) > 100
+  return float(np.mean(angles))
+
+
+def test_aligning_chains_are_straighter_than_static_ones():
+  aligning, static = mean_bend("aligning"), mean_bend("static")
+  assert aligning < 0.75 * static, (aligning, static)
+
+
+def test_static_members_do_not_move():
+  _, _, trace = swarm_run("static")
+  lit = np.isin(trace.state, [CL, CNL]) & trace.positioned
+  still = lit[:, 1:] & lit[:, :-1]
+  step = np.linalg.norm(trace.pose[:, 1:, :, :2] - trace.pose[:, :-1, :, :2], axis=-1)
+  # A lit static member stands still unless something pushes it.
+  assert np.median(step[still]) < 1e-4
