@@ -89,8 +89,8 @@ def run_batch(setup: Setup, seeds, p_expl_chain, p_chain_expl, n_steps: int,
   return outcome
 
 
-def outcome_frame(setup: Setup, seeds, p_expl_chain, p_chain_expl, outcome: Outcome,
-                  params: Params = Params()) -> pd.DataFrame:
+def outcome_frame(setup: Setup, seeds, p_expl_chain, p_chain_expl,
+                  outcome: Outcome) -> pd.DataFrame:
   """One row per trial: the setup, its inputs and its measures (SI units)."""
   seeds = np.asarray(seeds)
   counts = np.asarray(outcome.state_counts)

@@ -1,0 +1,5 @@
+import sys
+
+from swarmjax.cli import main
+
+sys.exit(main())

@@ -1,0 +1,212 @@
+"""Command line: ``swarmjax sweep`` (the full grid, resumable), ``swarmjax report DIR`` (figures
+from tables) and ``swarmjax snapshot`` (a picture of one trial)."""
+
+import argparse
+import dataclasses
+import os
+import sys
+
+from swarmjax import config as cfg
+
+PRESETS = {
+    # A small subset that writes every kind of file in about a minute on 2 CPU cores.
+    "smoke": dict(strategies=("moving",), robots=(5,), prey_distances_cm=(180,),
+                  seeds=tuple(range(4)), steps=300, grid=(0.01, 0.1, 1.0)),
+}
+
+
+def parse_seeds(text: str) -> tuple:
+  """'0-99', '3', '0,5,7-9' -> tuple of ints."""
+  seeds = []
+  for part in text.split(","):
+    part = part.strip()
+    lo, sep, hi = part.partition("-")
+    try:
+      if sep:
+        a, b = int(lo), int(hi)
+        if b < a:
+          raise ValueError
+        seeds += range(a, b + 1)
+      else:
+        seeds.append(int(part))
+    except ValueError:
+      raise argparse.ArgumentTypeError(
+          f"seeds must be integers or ranges like 0-99, got {part!r}") from None
+  return tuple(seeds)
+
+
+def parse_list(kind, name):
+  def parse(text):
+    try:
+      return tuple(kind(v) for v in text.split(",") if v.strip())
+    except ValueError:
+      raise argparse.ArgumentTypeError(f"{name}: expected a comma-separated list of "
+                                       f"{kind.__name__}s, got {text!r}") from None
+  return parse
+
+
+def parse_overrides(pairs, cls, what):
+  """['d_chain=0.35', ...] -> dict of typed field values of dataclass ``cls``."""
+  fields = {f.name: f for f in dataclasses.fields(cls)}
+  out = {}
+  for pair in pairs or ():
+    name, sep, value = pair.partition("=")
+    if not sep or name not in fields:
+      raise ValueError(f"--{what} {pair!r}: expected NAME=VALUE with NAME one of "
+                       f"{', '.join(fields)}")
+    default = getattr(cls(), name)
+    try:
+      if isinstance(default, tuple):
+        out[name] = tuple(float(v) for v in value.split(","))
+      elif isinstance(default, bool):
+        out[name] = value.lower() in ("1", "true", "yes")
+      else:
+        out[name] = type(default)(value)
+    except ValueError:
+      raise ValueError(f"--{what} {pair!r}: {value!r} is not a {type(default).__name__}") \
+        from None
+  return out
+
+
+def defaults_epilog() -> str:
+  params = ", ".join(f"{f.name}={getattr(cfg.Params(), f.name)}"
+                     for f in dataclasses.fields(cfg.Params))
+  physics = ", ".join(f"{f.name}={getattr(cfg.Physics(), f.name)}"
+                      for f in dataclasses.fields(cfg.Physics))
+  smoke = ", ".join(f"{k}={v}" for k, v in PRESETS["smoke"].items())
+  return (f"model parameters (--param NAME=VALUE): {params}\n\n"
+          f"physics settings (--physics NAME=VALUE): {physics}\n\n"
+          f"--preset smoke: {smoke}")
+
+
+def build_parser() -> argparse.ArgumentParser:
+  parser = argparse.ArgumentParser(prog="swarmjax", description=__doc__)
+  sub = parser.add_subparsers(dest="command", required=True)
+  full = cfg_full()
+
+  sweep = sub.add_parser(
+      "sweep", help="run (or resume) the probability-grid sweep",
+      formatter_class=argparse.RawDescriptionHelpFormatter, epilog=defaults_epilog(),
+      description="Runs every selected setup over the probability grid and seed list. With no "
+      "options: the thesis's full design, 24 setups x 10 x 10 pairs x 100 seeds, 10,000 steps.")
+  sweep.add_argument("--experiment", type=parse_list(str, "--experiment"),
+                     help=f"experiments (default: {','.join(full.experiments)})")
+  sweep.add_argument("--strategy", type=parse_list(str, "--strategy"),
+                     help=f"strategies (default: {','.join(full.strategies)})")
+  sweep.add_argument("--robots", type=parse_list(int, "--robots"),
+                     help="chain-formation group sizes (default: "
+                     f"{','.join(map(str, full.robots))}; goal search uses {full.goal_robots})")
+  sweep.add_argument("--prey-distance", type=parse_list(float, "--prey-distance"),
+                     help="goal-search prey distances, cm from the nest's edge to the prey's "
+                     f"edge (default: {','.join(map(str, full.prey_distances_cm))}: the thesis's "
+                     "labels, which stand for its formula values n*d_chain + (n-1)*r_sbot + "
+                     "d_camera, n = 3..8; any other value is taken literally)")
+  sweep.add_argument("--seeds", type=parse_seeds,
+                     help=f"seed list, e.g. 0-99 or 0,5,7-9 (default: 0-{len(full.seeds) - 1})")
+  sweep.add_argument("--steps", type=int,
+                     help=f"control steps per trial, 0.1 s each (default: {full.steps})")
+  sweep.add_argument("--grid", type=parse_list(float, "--grid"),
+                     help="probabilities for both axes (default: "
+                     f"{','.join(map(str, full.grid))})")
+  sweep.add_argument("--preset", help=f"start from a named subset: {', '.join(PRESETS)} "
+                     "(default: none, the full grid)")
+  sweep.add_argument("--out", default=os.path.join("results", "sweep"),
+                     help="output folder (default: %(default)s)")
+  sweep.add_argument("--chunk", type=int, help="trials per compiled batch (default: sized to "
+                     "the device's memory, a multiple of the device count)")
+  sweep.add_argument("--overwrite", action="store_true",
+                     help="replace a folder that holds a sweep with another config")
+  sweep.add_argument("--param", action="append", metavar="NAME=VALUE",
+                     help="override a model parameter (repeatable; list below)")
+  sweep.add_argument("--physics", action="append", metavar="NAME=VALUE",
+                     help="override a physics setting (repeatable; list below)")
+  sweep.add_argument("--no-report", action="store_true", help="skip the figures at the end")
+  sweep.add_argument("--quiet", action="store_true", help="no progress output")
+
+  report = sub.add_parser("report", help="figures and report.md from a sweep folder's tables")
+  report.add_argument("dir", help="sweep output folder")
+
+  snap = sub.add_parser("snapshot", help="top-down pictures of one trial (PNG)",
+                        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+  snap.add_argument("--strategy", default="moving", choices=cfg.STRATEGIES)
+  snap.add_argument("--robots", type=int, default=5)
+  snap.add_argument("--prey-distance", type=float, default=None,
+                    help="cm from the nest's edge to the prey's edge (none: no prey)")
+  snap.add_argument("--steps", type=int, default=3000)
+  snap.add_argument("--seed", type=int, default=0)
+  snap.add_argument("--p-expl-chain", type=float, default=0.01)
+  snap.add_argument("--p-chain-expl", type=float, default=0.001)
+  snap.add_argument("--panels", type=int, default=5, help="snapshots, evenly spaced in time")
+  snap.add_argument("--out", default=os.path.join("results", "figures", "trial.png"))
+  return parser
+
+
+def cfg_full():
+  """The full-grid config, whose values the help texts quote."""
+  from swarmjax.sweep import SweepConfig
+  return SweepConfig()
+
+
+def sweep_config(args):
+  from swarmjax.sweep import SweepConfig
+  values = {}
+  if args.preset is not None:
+    if args.preset not in PRESETS:
+      raise ValueError(f"unknown preset {args.preset!r}; choose from {', '.join(PRESETS)}")
+    values.update(PRESETS[args.preset])
+  for option, field in (("experiment", "experiments"), ("strategy", "strategies"),
+                        ("robots", "robots"), ("prey_distance", "prey_distances_cm"),
+                        ("seeds", "seeds"), ("steps", "steps"), ("grid", "grid")):
+    if getattr(args, option) is not None:
+      values[field] = getattr(args, option)
+  params = cfg.Params(**parse_overrides(args.param, cfg.Params, "param"))
+  physics = cfg.Physics(**parse_overrides(args.physics, cfg.Physics, "physics"))
+  return SweepConfig(params=params, physics=physics, **values)
+
+
+def main(argv=None) -> int:
+  parser = build_parser()
+  args = parser.parse_args(argv)
+  try:
+    if args.command == "sweep":
+      from swarmjax.sweep import run_sweep
+      config = sweep_config(args)
+      run_sweep(config, args.out, overwrite=args.overwrite, chunk=args.chunk,
+                progress=not args.quiet, report=not args.no_report)
+      print(f"tables and figures in {args.out}")
+    elif args.command == "report":
+      from swarmjax.report import write_report
+      if not os.path.isdir(args.dir):
+        raise ValueError(f"{args.dir!r} is not a folder")
+      print(write_report(args.dir))
+    elif args.command == "snapshot":
+      snapshot(args)
+  except ValueError as error:
+    print(f"swarmjax {args.command}: error: {error}", file=sys.stderr)
+    return 2
+  return 0
+
+
+def snapshot(args):
+  import numpy as np
+
+  import swarmjax as sj
+  from swarmjax import plot
+  prey = None if args.prey_distance is None else args.prey_distance / 100
+  setup = sj.Setup(args.robots, args.strategy, prey)
+  if args.panels < 1:
+    raise ValueError("--panels must be >= 1")
+  outcome, trace = sj.run_batch(setup, [args.seed], args.p_expl_chain, args.p_chain_expl,
+                                args.steps, record=True)
+  one = type(trace)(*(x[0] for x in trace))
+  steps = np.linspace(0, args.steps - 1, args.panels).round().astype(int)
+  os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
+  title = (f"{args.strategy}, {args.robots} robots, seed {args.seed}, P expl->chain "
+           f"{args.p_expl_chain}, P chain->expl {args.p_chain_expl}")
+  plot.snapshots(one, setup, sj.Params(), steps, args.out, title)
+  print(f"{args.out}: chains {int(outcome.n_chains[0])}, longest {int(outcome.chain_length[0])} "
+        f"members, max distance {float(outcome.max_distance[0]):.2f} m")
+
+
+if __name__ == "__main__":
+  sys.exit(main())

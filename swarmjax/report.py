@@ -1,0 +1,147 @@
+"""Figures of a sweep folder, from its tables alone: per setup and metric, heatmaps of the mean
+and standard deviation over seeds on the probability grid (log axes), an overview figure per
+experiment, and a markdown index (report.md)."""
+
+import os
+
+import numpy as np
+import pandas as pd
+
+from swarmjax.sweep import read_trials
+
+METRICS = {
+    "chain_formation": [("n_chains", "number of chains"),
+                        ("max_distance_m", "max distance from the nest (m)")],
+    "goal_search": [("success", "success rate"), ("completion_time_s", "completion time (s)")],
+}
+
+
+def grid_stats(trials: pd.DataFrame, metric: str):
+  """(p_ec values, p_ce values, mean (n_ec, n_ce), sd) over seeds, NaN trials left out."""
+  good = trials[~trials["nan"].astype(bool)]
+  values = good.assign(value=good[metric].astype(float))
+  stats = values.groupby(["p_expl_chain", "p_chain_expl"])["value"].agg(["mean", "std"])
+  p_ec = np.sort(trials["p_expl_chain"].unique())
+  p_ce = np.sort(trials["p_chain_expl"].unique())
+  index = pd.MultiIndex.from_product([p_ec, p_ce])
+  stats = stats.reindex(index)
+  shape = (len(p_ec), len(p_ce))
+  return p_ec, p_ce, stats["mean"].to_numpy().reshape(shape), stats["std"].to_numpy().reshape(shape)
+
+
+def log_edges(values):
+  """Cell edges for log-spaced (not necessarily evenly) grid values."""
+  v = np.log10(np.asarray(values, float))
+  if len(v) == 1:
+    return 10 ** np.array([v[0] - 0.5, v[0] + 0.5])
+  mid = (v[1:] + v[:-1]) / 2
+  return 10 ** np.concatenate([[v[0] - (mid[0] - v[0])], mid, [v[-1] + (v[-1] - mid[-1])]])
+
+
+def heatmap(ax, p_ec, p_ce, values, title, vmin=None, vmax=None, fmt="{:.2g}"):
+  """x: P_chain->expl, y: P_expl->chain, both log."""
+  mesh = ax.pcolormesh(log_edges(p_ce), log_edges(p_ec), values, cmap="viridis", vmin=vmin,
+                       vmax=vmax, shading="flat")
+  ax.set_xscale("log")
+  ax.set_yscale("log")
+  ax.set_xlabel("P chain->expl", fontsize=8)
+  ax.set_ylabel("P expl->chain", fontsize=8)
+  ax.set_title(title, fontsize=9)
+  ax.tick_params(labelsize=7)
+  if values.size <= 100:
+    lo, hi = np.nanmin(values) if np.isfinite(values).any() else 0, np.nanmax(values) \
+      if np.isfinite(values).any() else 1
+    for i, y in enumerate(p_ec):
+      for j, x in enumerate(p_ce):
+        if np.isfinite(values[i, j]):
+          light = hi > lo and (values[i, j] - lo) / (hi - lo) < 0.5
+          ax.text(x, y, fmt.format(values[i, j]), ha="center", va="center", fontsize=5.5,
+                  color="white" if light else "black")
+  return mesh
+
+
+def setup_figure(trials, setup_id, metric, label, path):
+  import matplotlib.pyplot as plt
+  p_ec, p_ce, mean, sd = grid_stats(trials, metric)
+  fig, axes = plt.subplots(1, 2, figsize=(9, 3.9))
+  for ax, values, what in ((axes[0], mean, "mean"), (axes[1], sd, "standard deviation")):
+    mesh = heatmap(ax, p_ec, p_ce, values, f"{what}")
+    fig.colorbar(mesh, ax=ax, shrink=0.85)
+  n_seeds = trials.groupby(["p_expl_chain", "p_chain_expl"]).size().min()
+  fig.suptitle(f"{setup_id}: {label} ({n_seeds} seeds per cell)", fontsize=10)
+  fig.tight_layout()
+  fig.savefig(path, dpi=100)
+  plt.close(fig)
+
+
+def overview_figure(trials, experiment, metric, label, path):
+  """Means of one metric for every setup of an experiment: rows strategies, columns setups."""
+  import matplotlib.pyplot as plt
+  sub = trials[trials["experiment"] == experiment]
+  strategies = [s for s in ("static", "aligning", "moving") if s in set(sub["strategy"])]
+  column = "n_robots" if experiment == "chain_formation" else "prey_distance_cm"
+  columns = sorted(sub[column].unique())
+  vmin, vmax = None, None
+  stats = {}
+  for s in strategies:
+    for c in columns:
+      cell = sub[(sub["strategy"] == s) & (sub[column] == c)]
+      if len(cell):
+        stats[s, c] = grid_stats(cell, metric)
+  finite = [v[2][np.isfinite(v[2])] for v in stats.values()]
+  finite = np.concatenate(finite) if finite else np.array([0.0])
+  vmin, vmax = (float(finite.min()), float(finite.max())) if finite.size else (0, 1)
+  fig, axes = plt.subplots(len(strategies), len(columns), squeeze=False,
+                           figsize=(3.3 * len(columns) + 0.8, 3.0 * len(strategies)))
+  mesh = None
+  for i, s in enumerate(strategies):
+    for j, c in enumerate(columns):
+      ax = axes[i][j]
+      if (s, c) not in stats:
+        ax.axis("off")
+        continue
+      p_ec, p_ce, mean, _ = stats[s, c]
+      name = f"{int(c)} robots" if experiment == "chain_formation" else f"prey {c:g} cm"
+      mesh = heatmap(ax, p_ec, p_ce, mean, f"{s}, {name}", vmin, vmax)
+  if mesh is not None:
+    fig.colorbar(mesh, ax=axes, shrink=0.8, label=label)
+  fig.suptitle(f"{experiment.replace('_', ' ')}: mean {label}", fontsize=11)
+  fig.savefig(path, dpi=90)
+  plt.close(fig)
+
+
+def write_report(out_dir: str) -> str:
+  """Writes figures/ and report.md into a sweep folder; returns the index's path."""
+  import matplotlib
+  matplotlib.use("Agg")
+  trials = read_trials(out_dir)
+  fig_dir = os.path.join(out_dir, "figures")
+  os.makedirs(fig_dir, exist_ok=True)
+  lines = ["# swarmjax sweep report", "",
+           f"{len(trials)} trials in {trials['setup_id'].nunique()} setups; "
+           f"{int(trials['nan'].sum())} NaN trials left out. Axes: P expl->chain (rows), "
+           "P chain->expl (columns), log scale; each cell averages the seeds of one pair.", ""]
+  for experiment, metrics in METRICS.items():
+    sub = trials[trials["experiment"] == experiment]
+    if sub.empty:
+      continue
+    lines += [f"## {experiment.replace('_', ' ')}", ""]
+    for metric, label in metrics:
+      name = f"overview-{experiment}-{metric}.png"
+      overview_figure(sub, experiment, metric, label, os.path.join(fig_dir, name))
+      lines.append(f"![{experiment} {metric}](figures/{name})")
+    lines.append("")
+    for setup_id in sorted(sub["setup_id"].unique()):
+      lines.append(f"### {setup_id}")
+      for metric, label in metrics:
+        name = f"{setup_id}-{metric}.png"
+        setup_figure(sub[sub["setup_id"] == setup_id], setup_id, metric, label,
+                     os.path.join(fig_dir, name))
+        lines.append(f"- [{label}](figures/{name})")
+      lines.append("")
+  path = os.path.join(out_dir, "report.md")
+  tmp = f"{path}.tmp-{os.getpid()}"
+  with open(tmp, "w") as f:
+    f.write("\n".join(lines))
+  os.replace(tmp, path)
+  return path

@@ -1,0 +1,52 @@
+"""Per-(setup, pair) summaries of trial tables: means and standard deviations over seeds, and a
+95% Wilson interval on the success rate. Trials that produced NaN are left out and counted."""
+
+import math
+import warnings
+
+import numpy as np
+import pandas as pd
+
+SETUP_COLUMNS = ["setup_id", "experiment", "strategy", "n_robots", "prey_distance_cm"]
+PAIR_COLUMNS = ["p_expl_chain", "p_chain_expl"]
+MEAN_METRICS = ["n_chains", "max_distance_m", "chain_length", "completion_time_s"]
+Z95 = 1.959963984540054
+
+
+def wilson_interval(successes, trials, z: float = Z95):
+  """Wilson score interval (low, high) for a binomial proportion; NaN where trials == 0."""
+  successes = np.asarray(successes, float)
+  trials = np.asarray(trials, float)
+  with np.errstate(invalid="ignore", divide="ignore"):
+    p = successes / trials
+    denom = 1 + z**2 / trials
+    centre = (p + z**2 / (2 * trials)) / denom
+    half = z * np.sqrt(p * (1 - p) / trials + z**2 / (4 * trials**2)) / denom
+  return centre - half, centre + half
+
+
+def summarize(trials: pd.DataFrame) -> pd.DataFrame:
+  """One row per (setup, pair) of a trial table (columns as written by the sweep)."""
+  n_nan = int(trials["nan"].sum())
+  if n_nan:
+    warnings.warn(f"{n_nan} trial(s) produced NaN and are left out of the summary means",
+                  RuntimeWarning, stacklevel=2)
+  keys = SETUP_COLUMNS + PAIR_COLUMNS
+  grouped = trials.groupby(keys, dropna=False, sort=True)
+  rows = []
+  for key, group in grouped:
+    good = group[~group["nan"].astype(bool)]
+    row = dict(zip(keys, key))
+    row["n_trials"] = len(group)
+    row["n_nan"] = int(group["nan"].sum())
+    row["n_used"] = len(good)
+    for metric in MEAN_METRICS:
+      row[f"{metric}_mean"] = good[metric].mean() if len(good) else math.nan
+      row[f"{metric}_sd"] = good[metric].std(ddof=1) if len(good) > 1 else math.nan
+    successes = int(good["success"].sum())
+    row["success_rate"] = successes / len(good) if len(good) else math.nan
+    row["success_low95"], row["success_high95"] = (
+        float(v) for v in wilson_interval(successes, len(good)))
+    row["max_penetration_m"] = group["max_penetration_m"].max()
+    rows.append(row)
+  return pd.DataFrame(rows)

@@ -1,0 +1,373 @@
+"""The full-grid sweep: every setup of SPEC section 7 over a probability grid and a seed list,
+one compile per setup, trials in chunks sharded over all visible devices, resumable.
+
+Layout of an output folder:
+    sweep.json                 the config this folder belongs to (a rerun must match it)
+    <setup_id>.parquet         one row per trial, written when the setup is complete
+    .chunks/<setup_id>/*.parquet  finished chunks of a setup in progress (removed when merged)
+    summary.csv                per (setup, pair) means, sds and success intervals
+Every file is written to a temporary name and renamed, so a killed run leaves only whole files.
+"""
+
+import dataclasses
+import json
+import math
+import os
+import shutil
+import sys
+import time
+from typing import Optional
+
+import jax
+import numpy as np
+import pandas as pd
+
+from swarmjax import config as cfg
+from swarmjax.batch import compiled_batch, outcome_frame, validate_batch
+from swarmjax.config import Params, Physics, Setup
+from swarmjax.summary import summarize
+
+EXPERIMENTS = ("chain_formation", "goal_search")
+META_KEY = b"swarmjax"
+
+
+@dataclasses.dataclass(frozen=True)
+class SetupSpec:
+  """A setup with its experiment and labels."""
+
+  experiment: str
+  strategy: str
+  n_robots: int
+  prey_label_cm: Optional[float] = None  # goal search: thesis label or plain cm
+  prey_distance_m: Optional[float] = None
+
+  @property
+  def setup_id(self) -> str:
+    if self.experiment == "chain_formation":
+      return f"chain_formation-{self.strategy}-n{self.n_robots}"
+    label = f"{self.prey_label_cm:g}".replace(".", "p")
+    return f"goal_search-{self.strategy}-d{label}"
+
+  def setup(self) -> Setup:
+    return Setup(self.n_robots, self.strategy, self.prey_distance_m)
+
+
+@dataclasses.dataclass(frozen=True)
+class SweepConfig:
+  """What a sweep runs. Defaults: every experiment of the thesis (24 setups x 10,000 trials)."""
+
+  experiments: tuple = EXPERIMENTS
+  strategies: tuple = cfg.STRATEGIES
+  robots: tuple = (5, 10)  # chain formation group sizes
+  goal_robots: int = 10  # goal search group size
+  prey_distances_cm: tuple = cfg.GOAL_SEARCH_LABELS_CM
+  seeds: tuple = tuple(range(100))
+  steps: int = 10_000
+  grid: tuple = cfg.GRID_PROBABILITIES
+  params: Params = Params()
+  physics: Physics = Physics()
+
+  def __post_init__(self):
+    for name in ("experiments", "strategies", "robots", "prey_distances_cm", "seeds", "grid"):
+      object.__setattr__(self, name, tuple(getattr(self, name)))
+    _require(self.experiments, "no experiment selected")
+    for e in self.experiments:
+      _require(e in EXPERIMENTS, f"unknown experiment {e!r}; choose from {', '.join(EXPERIMENTS)}")
+    for s in self.strategies:
+      _require(s in cfg.STRATEGIES,
+               f"unknown strategy {s!r}; choose from {', '.join(cfg.STRATEGIES)}")
+    _require(self.strategies, "no strategy selected")
+    for n in (*self.robots, self.goal_robots):
+      _require(isinstance(n, (int, np.integer)) and not isinstance(n, bool) and n >= 1,
+               f"robot counts must be integers >= 1, got {n!r}")
+    for d in self.prey_distances_cm:
+      _require(math.isfinite(d) and d > 0,
+               f"prey distance {d} cm: the prey must lie outside the nest (nest edge to prey "
+               "edge > 0)")
+    _require(self.seeds, "no seeds selected")
+    for s in self.seeds:
+      _require(isinstance(s, (int, np.integer)) and not isinstance(s, bool) and 0 <= s < 2**31,
+               f"seeds must be integers in [0, 2**31), got {s!r}")
+    _require(len(set(self.seeds)) == len(self.seeds), "seeds must not repeat")
+    _require(isinstance(self.steps, (int, np.integer)) and not isinstance(self.steps, bool)
+             and self.steps >= 1, f"steps must be an integer >= 1, got {self.steps!r}")
+    _require(self.grid, "empty probability grid")
+    cfg.check_probabilities("grid probabilities", self.grid)
+    _require(len(set(self.grid)) == len(self.grid), "grid probabilities must not repeat")
+    for spec in self.setups():
+      spec.setup().check(self.params)
+
+  def prey_distance_m(self, label_cm: float) -> float:
+    """The thesis's six labels stand for their formula distances; other values are plain cm."""
+    lengths = dict(zip(cfg.GOAL_SEARCH_LABELS_CM, cfg.GOAL_SEARCH_CHAIN_LENGTHS))
+    if label_cm in lengths:
+      return self.params.prey_distance(lengths[label_cm])
+    return label_cm / 100
+
+  def setups(self) -> list:
+    specs = []
+    if "chain_formation" in self.experiments:
+      specs += [SetupSpec("chain_formation", s, int(n)) for s in self.strategies
+                for n in self.robots]
+    if "goal_search" in self.experiments:
+      specs += [SetupSpec("goal_search", s, int(self.goal_robots), d, self.prey_distance_m(d))
+                for s in self.strategies for d in self.prey_distances_cm]
+    return specs
+
+  def trials(self) -> pd.DataFrame:
+    """Canonical trial order of every setup: p_expl_chain, then p_chain_expl, then seed."""
+    grid = np.asarray(self.grid, float)
+    seeds = np.asarray(self.seeds, np.int64)
+    p_ec, p_ce, seed = np.meshgrid(grid, grid, seeds, indexing="ij")
+    return pd.DataFrame({"p_expl_chain": p_ec.ravel(), "p_chain_expl": p_ce.ravel(),
+                         "seed": seed.ravel()})
+
+  def to_json(self) -> dict:
+    d = dataclasses.asdict(self)
+    d["params"] = dataclasses.asdict(self.params)
+    d["physics"] = dataclasses.asdict(self.physics)
+    return json.loads(json.dumps(d))  # tuples -> lists, as read back
+
+  @classmethod
+  def from_json(cls, d: dict) -> "SweepConfig":
+    d = dict(d)
+    physics = dict(d.pop("physics"))
+    physics = {k: tuple(v) if isinstance(v, list) else v for k, v in physics.items()}
+    return cls(params=Params(**d.pop("params")), physics=Physics(**physics),
+               **{k: tuple(v) if isinstance(v, list) else v for k, v in d.items()})
+
+
+def auto_chunk(n_robots: int, params: Params, n_devices: int) -> int:
+  """Trials per chunk: what fits half the device memory, capped for latency and the CPU."""
+  device = jax.devices()[0]
+  try:
+    memory = device.memory_stats()["bytes_limit"]
+  except (AttributeError, KeyError, TypeError):
+    memory = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+  n_obj = n_robots + 2
+  per_trial = 8 * n_robots * params.camera_bins * n_obj * 4 + 256 * 1024  # bytes, generous
+  cap = 8192 if device.platform == "gpu" else 128
+  fit = int(0.5 * memory / per_trial)
+  per_device = max(1, min(cap, fit))
+  return per_device * n_devices
+
+
+def even_chunks(n_trials: int, max_chunk: int, multiple: int) -> int:
+  """Chunk size that splits ``n_trials`` into near-equal parts, a multiple of ``multiple``."""
+  parts = math.ceil(n_trials / max_chunk)
+  size = math.ceil(n_trials / parts)
+  return math.ceil(size / multiple) * multiple
+
+
+class Progress:
+  """One line per update: trials done, trials/s and ETA over the whole sweep."""
+
+  def __init__(self, total: int, stream=sys.stderr, enabled: bool = True):
+    self.total, self.done, self.stream, self.enabled = total, 0, stream, enabled
+    self.run_trials, self.run_seconds = 0, 0.0
+
+  def skip(self, n: int):
+    self.done += n
+
+  def update(self, label: str, n: int, seconds: float):
+    self.done += n
+    self.run_trials += n
+    self.run_seconds += seconds
+    if not self.enabled:
+      return
+    rate = self.run_trials / max(self.run_seconds, 1e-9)
+    eta = (self.total - self.done) / rate if rate > 0 else float("inf")
+    width = 30
+    filled = int(width * self.done / max(self.total, 1))
+    bar = "#" * filled + "-" * (width - filled)
+    print(f"[{bar}] {self.done}/{self.total} trials  {rate:8.1f} trials/s  "
+          f"ETA {_clock(eta)}  ({label})", file=self.stream, flush=True)
+
+  def note(self, text: str):
+    if self.enabled:
+      print(text, file=self.stream, flush=True)
+
+
+def _clock(seconds: float) -> str:
+  if not math.isfinite(seconds):
+    return "--:--:--"
+  seconds = int(round(seconds))
+  return f"{seconds // 3600:d}:{seconds // 60 % 60:02d}:{seconds % 60:02d}"
+
+
+def check_out_dir(out_dir: str, config: SweepConfig, overwrite: bool) -> None:
+  """Refuses a folder that holds another config (unless overwrite) or cannot be written."""
+  manifest = os.path.join(out_dir, "sweep.json")
+  if os.path.exists(out_dir) and not os.path.isdir(out_dir):
+    raise ValueError(f"--out {out_dir!r} exists and is not a folder")
+  parent = out_dir if os.path.isdir(out_dir) else _existing_parent(out_dir)
+  if not os.access(parent, os.W_OK | os.X_OK):
+    raise ValueError(f"cannot write to {out_dir!r} ({parent!r} is not writable)")
+  if os.path.exists(manifest) and not overwrite:
+    with open(manifest) as f:
+      stored = json.load(f)["config"]
+    if stored != config.to_json():
+      changed = sorted(k for k in set(stored) | set(config.to_json())
+                       if stored.get(k) != config.to_json().get(k))
+      raise ValueError(f"{out_dir!r} holds a sweep with another config (differs in: "
+                       f"{', '.join(changed)}); use another --out, or --overwrite to replace it")
+
+
+def _existing_parent(path: str) -> str:
+  path = os.path.abspath(path)
+  while not os.path.exists(path):
+    path = os.path.dirname(path)
+  return path
+
+
+def metadata(config: SweepConfig, **extra) -> dict:
+  from swarmjax import __version__
+  return {"swarmjax_version": __version__, "config": config.to_json(),
+          "seeds": list(config.seeds), **extra}
+
+
+def write_parquet(frame: pd.DataFrame, path: str, meta: dict) -> None:
+  """Atomically writes ``frame`` with ``meta`` (JSON) in the schema metadata."""
+  import pyarrow as pa
+  import pyarrow.parquet as pq
+  table = pa.Table.from_pandas(frame, preserve_index=False)
+  table = table.replace_schema_metadata({**(table.schema.metadata or {}),
+                                         META_KEY: json.dumps(meta).encode()})
+  tmp = f"{path}.tmp-{os.getpid()}"
+  pq.write_table(table, tmp)
+  os.replace(tmp, path)
+
+
+def read_metadata(path: str) -> dict:
+  import pyarrow.parquet as pq
+  return json.loads(pq.read_schema(path).metadata[META_KEY])
+
+
+def write_csv(frame: pd.DataFrame, path: str, meta: dict) -> None:
+  """Atomically writes a CSV whose first line is ``# swarmjax <meta JSON>``."""
+  tmp = f"{path}.tmp-{os.getpid()}"
+  with open(tmp, "w") as f:
+    f.write(f"# swarmjax {json.dumps(meta)}\n")
+    frame.to_csv(f, index=False)
+  os.replace(tmp, path)
+
+
+def read_trials(out_dir: str) -> pd.DataFrame:
+  """All finished setup tables of a sweep folder (or of several process folders) in one frame."""
+  paths = sorted(p for p in os.listdir(out_dir) if p.endswith(".parquet"))
+  if not paths:
+    raise ValueError(f"no trial tables (*.parquet) in {out_dir!r}")
+  return pd.concat([pd.read_parquet(os.path.join(out_dir, p)) for p in paths],
+                   ignore_index=True)
+
+
+def run_sweep(config: SweepConfig, out_dir: str, overwrite: bool = False,
+              chunk: Optional[int] = None, progress: bool = True, report: bool = True) -> dict:
+  """Runs (or resumes) a sweep into ``out_dir``. Returns timings per setup."""
+  check_out_dir(out_dir, config, overwrite)
+  if chunk is not None and chunk < 1:
+    raise ValueError(f"chunk must be >= 1, got {chunk}")
+  if overwrite and os.path.isdir(out_dir):
+    _clear(out_dir)
+  os.makedirs(out_dir, exist_ok=True)
+  manifest = os.path.join(out_dir, "sweep.json")
+  if not os.path.exists(manifest):
+    tmp = f"{manifest}.tmp-{os.getpid()}"
+    with open(tmp, "w") as f:
+      json.dump(metadata(config), f, indent=1)
+    os.replace(tmp, manifest)
+
+  devices = jax.devices()
+  mesh = jax.sharding.Mesh(np.array(devices), ("trials",))
+  shard = jax.sharding.NamedSharding(mesh, jax.sharding.PartitionSpec("trials"))
+  replicate = jax.sharding.NamedSharding(mesh, jax.sharding.PartitionSpec())
+  trials = config.trials()
+  specs = config.setups()
+  bar = Progress(len(specs) * len(trials), enabled=progress)
+  bar.note(f"swarmjax sweep: {len(specs)} setups x {len(trials)} trials, {config.steps} steps, "
+           f"on {len(devices)} {devices[0].platform} device(s) -> {out_dir}")
+  timings = {}
+  for spec in specs:
+    final = os.path.join(out_dir, f"{spec.setup_id}.parquet")
+    if os.path.exists(final):
+      bar.skip(len(trials))
+      continue
+    timings[spec.setup_id] = _run_setup(spec, config, trials, out_dir, final, chunk, devices,
+                                        shard, replicate, bar)
+  table = read_trials(out_dir)
+  write_csv(summarize(table), os.path.join(out_dir, "summary.csv"), metadata(config))
+  if report:
+    from swarmjax.report import write_report
+    write_report(out_dir)
+  return timings
+
+
+def _run_setup(spec, config, trials, out_dir, final, chunk, devices, shard, replicate, bar):
+  setup = spec.setup()
+  n_dev = len(devices)
+  size = even_chunks(len(trials), chunk or auto_chunk(setup.n_robots, config.params, n_dev),
+                     n_dev)
+  chunk_dir = os.path.join(out_dir, ".chunks", spec.setup_id)
+  os.makedirs(chunk_dir, exist_ok=True)
+  starts = list(range(0, len(trials), size))
+  paths = [os.path.join(chunk_dir, f"{k:05d}.parquet") for k in range(len(starts))]
+  todo = [k for k, p in enumerate(paths) if not os.path.exists(p)]
+  bar.skip(sum(min(size, len(trials) - starts[k]) for k in range(len(starts)) if k not in todo))
+  timing = {"chunk": size, "compile_s": 0.0, "run_s": 0.0}
+  if todo:
+    mjx_model, fn = compiled_batch(setup, config.params, config.physics, int(config.steps))
+    mjx_model = jax.device_put(mjx_model, replicate)
+    compiled = None
+    for k in todo:
+      rows = trials.iloc[starts[k]:starts[k] + size]
+      pad = size - len(rows)
+      padded = pd.concat([rows, rows.iloc[[-1] * pad]]) if pad else rows
+      seeds, p_ec, p_ce = validate_batch(setup, config.params, padded["seed"].to_numpy(),
+                                         padded["p_expl_chain"].to_numpy(),
+                                         padded["p_chain_expl"].to_numpy(), config.steps)
+      args = [jax.device_put(x, shard) for x in (seeds, p_ec, p_ce)]
+      if compiled is None:
+        t0 = time.perf_counter()
+        compiled = fn.lower(mjx_model, *args).compile()
+        timing["compile_s"] = time.perf_counter() - t0
+        bar.note(f"compiled {spec.setup_id} in {timing['compile_s']:.1f} s "
+                 f"(chunks of {size} trials)")
+      t0 = time.perf_counter()
+      outcome, _ = compiled(mjx_model, *args)
+      outcome = jax.tree_util.tree_map(lambda x: np.asarray(x)[:len(rows)], outcome)
+      seconds = time.perf_counter() - t0
+      timing["run_s"] += seconds
+      frame = _frame(spec, config, rows, outcome)
+      write_parquet(frame, paths[k], metadata(config, setup_id=spec.setup_id, chunk=k))
+      bar.update(spec.setup_id, len(rows), seconds)
+  merged = pd.concat([pd.read_parquet(p) for p in paths], ignore_index=True)
+  write_parquet(merged, final, metadata(config, setup_id=spec.setup_id, **timing))
+  shutil.rmtree(chunk_dir)
+  if not os.listdir(os.path.dirname(chunk_dir)):
+    os.rmdir(os.path.dirname(chunk_dir))
+  return timing
+
+
+def _frame(spec: SetupSpec, config: SweepConfig, rows: pd.DataFrame, outcome) -> pd.DataFrame:
+  frame = outcome_frame(spec.setup(), rows["seed"].to_numpy(), rows["p_expl_chain"].to_numpy(),
+                        rows["p_chain_expl"].to_numpy(), outcome)
+  frame.insert(0, "setup_id", spec.setup_id)
+  frame.insert(1, "experiment", spec.experiment)
+  frame.insert(4, "prey_distance_cm",
+               np.nan if spec.prey_label_cm is None else float(spec.prey_label_cm))
+  return frame
+
+
+def _clear(out_dir: str) -> None:
+  """Removes what a sweep writes (and nothing else) from ``out_dir``."""
+  for name in os.listdir(out_dir):
+    path = os.path.join(out_dir, name)
+    if name == ".chunks" or name == "figures":
+      shutil.rmtree(path)
+    elif name.endswith((".parquet", ".csv", ".md")) or name == "sweep.json":
+      os.remove(path)
+
+
+def _require(ok, message):
+  if not ok:
+    raise ValueError(message)
