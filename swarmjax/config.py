@@ -109,6 +109,12 @@ class Physics:
                  "torque_yaw"):
       _require(getattr(self, name) > 0, f"{name} must be > 0, got {getattr(self, name)}")
 
+  def check(self, params: Params) -> None:
+    """The substeps must add up to one control step."""
+    _require(math.isclose(self.timestep * self.substeps, params.t_control, rel_tol=1e-6),
+             f"timestep x substeps ({self.timestep} x {self.substeps}) must equal t_control "
+             f"({params.t_control})")
+
 
 @dataclasses.dataclass(frozen=True)
 class Setup:

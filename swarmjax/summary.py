@@ -22,7 +22,7 @@ def wilson_interval(successes, trials, z: float = Z95):
     denom = 1 + z**2 / trials
     centre = (p + z**2 / (2 * trials)) / denom
     half = z * np.sqrt(p * (1 - p) / trials + z**2 / (4 * trials**2)) / denom
-  return centre - half, centre + half
+  return np.clip(centre - half, 0.0, 1.0), np.clip(centre + half, 0.0, 1.0)
 
 
 def summarize(trials: pd.DataFrame) -> pd.DataFrame:

@@ -94,6 +94,7 @@ class SweepConfig:
     _require(self.grid, "empty probability grid")
     cfg.check_probabilities("grid probabilities", self.grid)
     _require(len(set(self.grid)) == len(self.grid), "grid probabilities must not repeat")
+    self.physics.check(self.params)
     for spec in self.setups():
       spec.setup().check(self.params)
 
@@ -201,7 +202,7 @@ def check_out_dir(out_dir: str, config: SweepConfig, overwrite: bool) -> None:
   if os.path.exists(out_dir) and not os.path.isdir(out_dir):
     raise ValueError(f"--out {out_dir!r} exists and is not a folder")
   parent = out_dir if os.path.isdir(out_dir) else _existing_parent(out_dir)
-  if not os.access(parent, os.W_OK | os.X_OK):
+  if not os.path.isdir(parent) or not os.access(parent, os.W_OK | os.X_OK):
     raise ValueError(f"cannot write to {out_dir!r} ({parent!r} is not writable)")
   if os.path.exists(manifest) and not overwrite:
     with open(manifest) as f:

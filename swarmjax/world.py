@@ -91,15 +91,9 @@ def build_mjcf(setup: Setup, params: Params, physics: Physics) -> str:
 
 def build_model(setup: Setup, params: Params, physics: Physics):
   """The MuJoCo model of a setup and its MJX counterpart."""
-  _check_timing(params, physics)
+  physics.check(params)
   model = mujoco.MjModel.from_xml_string(build_mjcf(setup, params, physics))
   return model, mjx.put_model(model)
-
-
-def _check_timing(params: Params, physics: Physics) -> None:
-  if not np.isclose(physics.timestep * physics.substeps, params.t_control, rtol=1e-6):
-    raise ValueError(f"timestep x substeps ({physics.timestep} x {physics.substeps}) must equal "
-                     f"t_control ({params.t_control})")
 
 
 def initial_data(mjx_model, pose: jax.Array):

@@ -1,0 +1,201 @@
+"""The sweep CLI end to end: smoke preset, resume after SIGKILL, config refusal, sharding over
+4 CPU devices, bad input, NaN handling in summaries."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+import warnings
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from swarmjax.cli import main
+from swarmjax.summary import summarize, wilson_interval
+from swarmjax.sweep import SweepConfig, read_metadata, run_sweep
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+# One small setup in six chunks of 8 trials, used by the resume and sharding tests.
+TINY = ["--experiment", "chain_formation", "--strategy", "moving", "--robots", "3",
+        "--grid", "0.1,1.0", "--seeds", "0-11", "--steps", "300", "--chunk", "8", "--no-report"]
+
+
+def tiny_config():
+  return SweepConfig(experiments=("chain_formation",), strategies=("moving",), robots=(3,),
+                     grid=(0.1, 1.0), seeds=tuple(range(12)), steps=300)
+
+
+def cli(*args, env_extra=None, **kwargs):
+  env = dict(os.environ, PYTHONPATH=ROOT, **(env_extra or {}))
+  return subprocess.Popen([sys.executable, "-m", "swarmjax", "sweep", *args], cwd=ROOT, env=env,
+                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kwargs)
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+  """The tiny sweep, uninterrupted, on one device in this process."""
+  out = str(tmp_path_factory.mktemp("reference"))
+  run_sweep(tiny_config(), out, chunk=8, progress=False, report=False)
+  return pd.read_parquet(os.path.join(out, "chain_formation-moving-n3.parquet"))
+
+
+@pytest.fixture(scope="module")
+def cache(tmp_path_factory):
+  """A persistent compilation cache shared by the subprocesses."""
+  return {"JAX_COMPILATION_CACHE_DIR": str(tmp_path_factory.mktemp("jax-cache"))}
+
+
+def test_smoke_preset_end_to_end(tmp_path):
+  out = str(tmp_path / "smoke")
+  assert main(["sweep", "--preset", "smoke", "--out", out, "--quiet"]) == 0
+  names = set(os.listdir(out))
+  assert {"chain_formation-moving-n5.parquet", "goal_search-moving-d180.parquet", "summary.csv",
+          "sweep.json", "report.md", "figures"} <= names
+  assert ".chunks" not in names
+  table = pd.read_parquet(os.path.join(out, "goal_search-moving-d180.parquet"))
+  assert len(table) == 3 * 3 * 4
+  required = ["experiment", "strategy", "n_robots", "prey_distance_cm", "p_expl_chain",
+              "p_chain_expl", "seed", "n_chains", "max_distance_m", "success",
+              "completion_time_s", "max_penetration_m", "nan"]
+  assert set(required) <= set(table.columns)
+  assert (table["prey_distance_cm"] == 180).all()
+  assert not table.duplicated(["p_expl_chain", "p_chain_expl", "seed"]).any()
+  meta = read_metadata(os.path.join(out, "goal_search-moving-d180.parquet"))
+  assert meta["seeds"] == [0, 1, 2, 3] and meta["config"]["steps"] == 300
+  assert "swarmjax_version" in meta and meta["compile_s"] > 0
+  chain = pd.read_parquet(os.path.join(out, "chain_formation-moving-n5.parquet"))
+  assert chain["prey_distance_cm"].isna().all()
+  with open(os.path.join(out, "summary.csv")) as f:
+    assert json.loads(f.readline().removeprefix("# swarmjax "))["seeds"] == [0, 1, 2, 3]
+  summary = pd.read_csv(os.path.join(out, "summary.csv"), comment="#")
+  assert len(summary) == 2 * 9 and (summary["n_trials"] == 4).all()
+  figures = os.listdir(os.path.join(out, "figures"))
+  assert "goal_search-moving-d180-success.png" in figures
+  assert "chain_formation-moving-n5-n_chains.png" in figures
+  with open(os.path.join(out, "report.md")) as f:
+    index = f.read()
+  assert all(name in index for name in figures)
+
+
+def test_sigkill_then_resume_gives_the_uninterrupted_tables(tmp_path, reference, cache):
+  out = str(tmp_path / "killed")
+  first = cli(*TINY, "--out", out, env_extra=cache)
+  chunks = os.path.join(out, ".chunks", "chain_formation-moving-n3")
+  deadline = time.time() + 300
+  while time.time() < deadline and first.poll() is None:
+    if os.path.isdir(chunks) and any(n.endswith(".parquet") for n in os.listdir(chunks)):
+      break
+    time.sleep(0.02)
+  first.send_signal(signal.SIGKILL)
+  first.wait()
+  assert first.returncode == -signal.SIGKILL
+  assert not os.path.exists(os.path.join(out, "chain_formation-moving-n3.parquet"))
+  done = [n for n in os.listdir(chunks) if n.endswith(".parquet")]
+  assert 1 <= len(done) < 6
+  second = cli(*TINY, "--out", out, env_extra=cache)
+  _, err = second.communicate(timeout=600)
+  assert second.returncode == 0, err
+  first_line = next(line for line in err.splitlines() if line.startswith("["))
+  assert int(first_line.split()[1].split("/")[0]) >= 8 * (len(done) + 1)  # skipped what was done
+  resumed = pd.read_parquet(os.path.join(out, "chain_formation-moving-n3.parquet"))
+  pd.testing.assert_frame_equal(resumed, reference)
+
+
+def test_other_config_into_the_same_folder_is_refused(tmp_path):
+  out = str(tmp_path / "one")
+  config = SweepConfig(experiments=("chain_formation",), strategies=("static",), robots=(2,),
+                       grid=(1.0,), seeds=(0,), steps=5)
+  run_sweep(config, out, progress=False, report=False)
+  before = {n: os.path.getmtime(os.path.join(out, n)) for n in os.listdir(out)}
+  assert main(["sweep", "--experiment", "chain_formation", "--strategy", "static", "--robots",
+               "2", "--grid", "1.0", "--seeds", "0", "--steps", "6", "--out", out]) == 2
+  assert before == {n: os.path.getmtime(os.path.join(out, n)) for n in os.listdir(out)}
+  # Rerunning the same config finds everything done; --overwrite replaces it.
+  assert main(["sweep", "--experiment", "chain_formation", "--strategy", "static", "--robots",
+               "2", "--grid", "1.0", "--seeds", "0", "--steps", "5", "--out", out, "--quiet",
+               "--no-report"]) == 0
+  assert main(["sweep", "--experiment", "chain_formation", "--strategy", "static", "--robots",
+               "2", "--grid", "1.0", "--seeds", "0", "--steps", "6", "--out", out, "--quiet",
+               "--no-report", "--overwrite"]) == 0
+  assert read_metadata(os.path.join(out, "chain_formation-static-n2.parquet"))["config"][
+      "steps"] == 6
+
+
+def test_four_cpu_devices_give_the_one_device_tables(tmp_path, reference, cache):
+  out = str(tmp_path / "sharded")
+  flags = os.environ.get("XLA_FLAGS", "") + " --xla_force_host_platform_device_count=4"
+  run = cli(*TINY, "--out", out, env_extra={**cache, "XLA_FLAGS": flags})
+  _, err = run.communicate(timeout=600)
+  assert run.returncode == 0, err
+  assert "on 4 cpu device(s)" in err
+  sharded = pd.read_parquet(os.path.join(out, "chain_formation-moving-n3.parquet"))
+  pd.testing.assert_frame_equal(sharded, reference)
+
+
+BAD = [
+    (["--grid", "0,0.5"], "(0, 1]"),
+    (["--grid", "0.5,1.5"], "(0, 1]"),
+    (["--strategy", "wandering"], "unknown strategy"),
+    (["--experiment", "flocking"], "unknown experiment"),
+    (["--robots", "0"], ">= 1"),
+    (["--robots", "80"], "do not fit"),
+    (["--steps", "0"], "steps"),
+    (["--steps", "-5"], "steps"),
+    (["--prey-distance", "0"], "outside the nest"),
+    (["--prey-distance", "-12"], "outside the nest"),
+    (["--preset", "huge"], "unknown preset"),
+    (["--seeds", "0,0"], "repeat"),
+    (["--param", "d_chain=-1"], "d_chain"),
+    (["--param", "gravity=1"], "NAME=VALUE"),
+    (["--physics", "substeps=4"], "t_control"),
+    (["--chunk", "0"], "chunk"),
+]
+
+
+@pytest.mark.parametrize("args, message", BAD)
+def test_bad_input_is_refused_before_any_compute(tmp_path, capsys, args, message):
+  out = str(tmp_path / "never")
+  assert main(["sweep", *args, "--out", out]) == 2
+  assert message in capsys.readouterr().err
+  assert not os.path.exists(out)
+
+
+@pytest.mark.parametrize("seeds", ["a", "5-2", "1.5"])
+def test_seeds_must_be_integers(tmp_path, capsys, seeds):
+  with pytest.raises(SystemExit) as exit_info:
+    main(["sweep", "--seeds", seeds, "--out", str(tmp_path / "never")])
+  assert exit_info.value.code == 2 and "seeds must be integers" in capsys.readouterr().err
+  assert not os.path.exists(tmp_path / "never")
+
+
+def test_unwritable_out_dir_is_refused(tmp_path, capsys):
+  blocker = tmp_path / "a-file"
+  blocker.write_text("")
+  assert main(["sweep", "--preset", "smoke", "--out", str(blocker / "sub")]) == 2
+  assert "cannot write" in capsys.readouterr().err
+
+
+def test_summary_leaves_out_and_counts_nan_trials():
+  rows = []
+  for seed, (chains, nan) in enumerate([(1, False), (3, False), (99, True)]):
+    rows.append(dict(setup_id="s", experiment="chain_formation", strategy="static", n_robots=5,
+                     prey_distance_cm=np.nan, p_expl_chain=0.1, p_chain_expl=0.1, seed=seed,
+                     n_chains=chains, max_distance_m=0.5, chain_length=1, success=False,
+                     completion_time_s=30.0, max_penetration_m=0.0, nan=nan))
+  with warnings.catch_warnings(record=True) as caught:
+    warnings.simplefilter("always")
+    summary = summarize(pd.DataFrame(rows))
+  assert any("1 trial(s) produced NaN" in str(w.message) for w in caught)
+  row = summary.iloc[0]
+  assert row["n_trials"] == 3 and row["n_nan"] == 1 and row["n_used"] == 2
+  assert row["n_chains_mean"] == 2.0
+
+
+def test_wilson_interval():
+  low, high = wilson_interval(8, 10)
+  assert abs(low - 0.4902) < 1e-3 and abs(high - 0.9433) < 1e-3
+  low, high = wilson_interval(0, 100)
+  assert low == 0 and 0.03 < high < 0.04
