@@ -198,4 +198,4 @@ def test_wilson_interval():
   low, high = wilson_interval(8, 10)
   assert abs(low - 0.4902) < 1e-3 and abs(high - 0.9433) < 1e-3
   low, high = wilson_interval(0, 100)
-  assert low == 0 and 0.03 < high < 0.04
+  assert abs(low) < 1e-12 and 0.03 < high < 0.04
