@@ -96,6 +96,7 @@ class Physics:
   force_forward: float = 2.0  # N, drive force limit
   force_lateral: float = 6.0  # N, tyre grip limit
   torque_yaw: float = 0.1  # N m
+  solver: str = "Newton"  # MuJoCo constraint solver: Newton or CG
   solver_iterations: int = 4
   ls_iterations: int = 4
   contact_solref: tuple = (0.02, 1.0)
@@ -108,6 +109,10 @@ class Physics:
     for name in ("kv_forward", "kv_lateral", "kv_yaw", "force_forward", "force_lateral",
                  "torque_yaw"):
       _require(getattr(self, name) > 0, f"{name} must be > 0, got {getattr(self, name)}")
+    _require(self.solver in ("Newton", "CG"), f"solver must be Newton or CG, got {self.solver!r}")
+    for name in ("solver_iterations", "ls_iterations"):
+      value = getattr(self, name)
+      _require(isinstance(value, int) and value >= 1, f"{name} must be an int >= 1, got {value}")
 
   def check(self, params: Params) -> None:
     """The substeps must add up to one control step."""

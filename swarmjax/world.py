@@ -79,7 +79,7 @@ def build_mjcf(setup: Setup, params: Params, physics: Physics) -> str:
       forcerange="{-physics.torque_yaw} {physics.torque_yaw}"/>""")
   return f"""<mujoco model="swarmjax-{setup.n_robots}">
   <option timestep="{physics.timestep}" gravity="0 0 0" integrator="implicitfast"
-    iterations="{physics.solver_iterations}" ls_iterations="{physics.ls_iterations}"/>
+    solver="{physics.solver}" iterations="{physics.solver_iterations}" ls_iterations="{physics.ls_iterations}"/>
   <default><geom condim="1" solref="{solref}" solimp="{solimp}"/></default>
   <worldbody>
     {''.join(static)}{''.join(bodies)}

@@ -1,0 +1,102 @@
+"""Cost of each stage of one control step, timed apart on a batch of trials.
+
+    python benchmarks/stages.py --robots 10 --batch 1024
+
+Stages: camera (noise-free rays for every robot), control (noise, proximity, transition,
+behaviour, wheel map), physics (the MJX substeps of one control step), and the whole step as the
+rollout runs it (with metrics). Each is jitted on its own over the batch and timed after warm-up.
+"""
+
+import argparse
+import os
+import sys
+import time
+
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
+
+import jax  # noqa: E402
+import jax.numpy as jnp  # noqa: E402
+import numpy as np  # noqa: E402
+
+import swarmjax as sj  # noqa: E402
+from swarmjax import metrics, world  # noqa: E402
+from swarmjax.controller import initial_controller  # noqa: E402
+from swarmjax.trial import World, control, make_scene, observe, place_robots  # noqa: E402
+
+
+def timed(fn, *args, repeats=5):
+  jax.block_until_ready(fn(*args))
+  times = []
+  for _ in range(repeats):
+    t0 = time.perf_counter()
+    jax.block_until_ready(fn(*args))
+    times.append(time.perf_counter() - t0)
+  return float(np.median(times))
+
+
+def main(argv=None):
+  parser = argparse.ArgumentParser(description=__doc__)
+  parser.add_argument("--robots", type=int, default=10)
+  parser.add_argument("--batch", type=int, default=256)
+  parser.add_argument("--prey-cm", type=float, default=270.0, help="<= 0: no prey")
+  parser.add_argument("--substeps", type=int, default=sj.Physics().substeps)
+  parser.add_argument("--solver", default=sj.Physics().solver, choices=("Newton", "CG"))
+  parser.add_argument("--iterations", type=int, default=sj.Physics().solver_iterations)
+  parser.add_argument("--ls-iterations", type=int, default=sj.Physics().ls_iterations)
+  args = parser.parse_args(argv)
+  params = sj.Params()
+  physics = sj.Physics(timestep=params.t_control / args.substeps, substeps=args.substeps,
+                       solver=args.solver, solver_iterations=args.iterations,
+                       ls_iterations=args.ls_iterations)
+  prey = params.prey_distance(5) if args.prey_cm == 270 else (
+      None if args.prey_cm <= 0 else args.prey_cm / 100)
+  setup = sj.Setup(args.robots, "moving", prey)
+  w = World(setup, params, physics)
+  _, mjx_model = world.build_model(setup, params, physics)
+  keys = jax.random.split(jax.random.key(0), args.batch)
+  pose = jax.vmap(lambda k: place_robots(k, w)[0])(keys)
+  ctrl = jax.vmap(lambda _: initial_controller(args.robots))(jnp.arange(args.batch))
+  data = jax.vmap(lambda p: world.initial_data(mjx_model, p))(pose)
+  p_ec = jnp.full(args.batch, 0.01)
+  p_ce = jnp.full(args.batch, 0.001)
+
+  def cam(pose, ctrl):
+    return observe(pose, make_scene(pose, ctrl, w), w)
+
+  def ctl(pose, ctrl, key, p_ec, p_ce):
+    scene = make_scene(pose, ctrl, w)
+    truth = observe(pose, scene, w)
+    return control(ctrl, pose, truth, scene, key, p_ec, p_ce, 0, setup.strategy, w)
+
+  def phys(m, data, wheels):
+    return world.physics_step(m, data, wheels, params, physics)
+
+  def whole(m, data, ctrl, key, p_ec, p_ce):
+    pose = world.pose(data)
+    scene = make_scene(pose, ctrl, w)
+    truth = observe(pose, scene, w)
+    reached = metrics.goal_reached(ctrl, truth)
+    new, _, wheels = control(ctrl, pose, truth, scene, key, p_ec, p_ce, 0, setup.strategy, w)
+    data, gap = world.physics_step(m, data, wheels, params, physics)
+    return data, new, reached, gap
+
+  wheels = jnp.ones((args.batch, args.robots, 2)) * 0.5
+  t_cam = timed(jax.jit(jax.vmap(cam)), pose, ctrl)
+  t_ctl = timed(jax.jit(jax.vmap(ctl)), pose, ctrl, keys, p_ec, p_ce)
+  t_phys = timed(jax.jit(jax.vmap(phys, in_axes=(None, 0, 0))), mjx_model, data, wheels)
+  t_all = timed(jax.jit(jax.vmap(whole, in_axes=(None, 0, 0, 0, 0, 0))), mjx_model, data, ctrl,
+                keys, p_ec, p_ce)
+  device = jax.devices()[0].device_kind
+  per = lambda t: t / args.batch * 1e6  # noqa: E731
+  print(f"{device}: {args.robots} robots, batch {args.batch}, {physics.substeps} substeps, "
+        f"{physics.solver} {physics.solver_iterations}/{physics.ls_iterations} iterations; "
+        "per trial and control step:")
+  print(f"  camera only             {per(t_cam):9.2f} us")
+  print(f"  camera + control        {per(t_ctl):9.2f} us")
+  print(f"  physics ({physics.substeps} substeps)    {per(t_phys):9.2f} us")
+  print(f"  whole step              {per(t_all):9.2f} us  -> "
+        f"{args.batch / (t_all * 10_000):.2f} trials/s at 10,000 steps (batch {args.batch})")
+
+
+if __name__ == "__main__":
+  main()
