@@ -26,6 +26,9 @@ from swarmjax import config  # noqa: E402
 
 
 def git_commit() -> str:
+  """HEAD of the checkout, or $SWARMJAX_GIT_COMMIT where the tree travelled without .git."""
+  if os.environ.get("SWARMJAX_GIT_COMMIT"):
+    return os.environ["SWARMJAX_GIT_COMMIT"]
   try:
     return subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
                           cwd=os.path.dirname(__file__), check=True).stdout.strip()
