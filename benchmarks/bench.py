@@ -70,6 +70,7 @@ def bench_one(setup, batch, steps, params, physics, repeats):
       "setup": {"n_robots": setup.n_robots, "strategy": setup.strategy,
                 "prey_distance_m": setup.prey_distance},
       "physics": {"timestep": physics.timestep, "substeps": physics.substeps,
+                  "integrator": physics.integrator, "solver": physics.solver,
                   "solver_iterations": physics.solver_iterations,
                   "ls_iterations": physics.ls_iterations},
       "batch": batch, "steps": steps, "repeats": repeats, "run_s": run_s, "run_s_all": times,
@@ -91,13 +92,16 @@ def main(argv=None):
   parser.add_argument("--batch", type=int, nargs="+", default=[1024])
   parser.add_argument("--repeats", type=int, default=1)
   parser.add_argument("--substeps", type=int, default=sj.Physics().substeps)
+  parser.add_argument("--iterations", type=int, default=sj.Physics().solver_iterations)
+  parser.add_argument("--ls-iterations", type=int, default=sj.Physics().ls_iterations)
   parser.add_argument("--r-init", type=float, default=sj.Params().r_init,
                       help="placement radius (larger swarms need more room)")
   parser.add_argument("--out", default=os.path.join(os.path.dirname(__file__), "..", "results",
                                                     "bench"))
   args = parser.parse_args(argv)
   params = sj.Params(r_init=args.r_init)
-  physics = sj.Physics(timestep=params.t_control / args.substeps, substeps=args.substeps)
+  physics = sj.Physics(timestep=params.t_control / args.substeps, substeps=args.substeps,
+                       solver_iterations=args.iterations, ls_iterations=args.ls_iterations)
   label = None if args.prey_cm <= 0 else (int(args.prey_cm) if args.prey_cm.is_integer()
                                           else args.prey_cm)
   os.makedirs(args.out, exist_ok=True)
@@ -108,7 +112,8 @@ def main(argv=None):
       result = bench_one(setup, batch, args.steps, params, physics, args.repeats)
       result["prey_label_cm"] = label
       stamp = datetime.datetime.now().strftime("%Y%m%dT%H%M%S")
-      name = f"{stamp}-{result['platform']}-n{n}-{args.strategy}-b{batch}-s{args.steps}.json"
+      name = (f"{stamp}-{result['platform']}-n{n}-{args.strategy}-b{batch}-s{args.steps}"
+              f"-sub{args.substeps}-it{args.iterations}.json")
       with open(os.path.join(args.out, name), "w") as f:
         json.dump(result, f, indent=1)
       rows.append(result)

@@ -78,11 +78,14 @@ def behaviour(ctrl: Controller, objects: Objects, activation, strategy: str, par
   alpha, colour = objects.bearing, objects.colour
   f_ac = params.g_ac * avoid_collisions(activation, params)
 
-  # Explorers: circle the chosen chain-member at d_expl.
+  # Explorers: circle the chosen chain-member at d_expl. A robot that gave up joining this step
+  # may be an explorer without any member in view: it only avoids collisions until it is lost.
   forward = ctrl.state == State.FORWARD_EXPLORER
-  chosen, _ = choose_member(objects, forward)
-  f_explorer = (params.g_ad * adjust_distance(d[chosen], alpha[chosen], params.d_expl, params)
-                + params.g_mp * move_perpendicular(alpha[chosen]) + f_ac)
+  chosen, has_member = choose_member(objects, forward)
+  f_explorer = jnp.where(
+      has_member,
+      params.g_ad * adjust_distance(d[chosen], alpha[chosen], params.d_expl, params)
+      + params.g_mp * move_perpendicular(alpha[chosen]), 0.0) + f_ac
 
   # Chain-members and joiners: relative to the closest previous/next/same-colour members.
   prev, has_prev = closest(previous_mask(ctrl.colour, colour, objects.seen), objects)

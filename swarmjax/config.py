@@ -84,8 +84,11 @@ class Physics:
 
   ``timestep`` x ``substeps`` must equal ``Params.t_control``. The defaults were chosen by
   measurement (tests/test_world.py): with 0.02 s steps, bodies driven into each other at full
-  speed overlap by under 5 mm and forward and yaw speeds settle on the command within one
-  control step; halving the step changed neither result materially and doubled the cost.
+  speed overlap by under 5 mm (2.4 mm seen) and forward and yaw speeds settle on the command
+  within one control step. MuJoCo's Euler integrator is used: the velocity servos' explicit
+  damping is stable at these gains (kv dt / m = 0.9), and with force-limited actuators
+  ``implicitfast`` gave MJX and MuJoCo C trajectories a millimetre apart after one contact,
+  where Euler keeps them within a micrometre (tests/test_reference.py).
   """
 
   timestep: float = 0.02
@@ -96,6 +99,7 @@ class Physics:
   force_forward: float = 2.0  # N, drive force limit
   force_lateral: float = 6.0  # N, tyre grip limit
   torque_yaw: float = 0.1  # N m
+  integrator: str = "Euler"  # MuJoCo integrator (see the class docstring)
   solver: str = "Newton"  # MuJoCo constraint solver: Newton or CG
   solver_iterations: int = 4
   ls_iterations: int = 4
@@ -110,6 +114,8 @@ class Physics:
                  "torque_yaw"):
       _require(getattr(self, name) > 0, f"{name} must be > 0, got {getattr(self, name)}")
     _require(self.solver in ("Newton", "CG"), f"solver must be Newton or CG, got {self.solver!r}")
+    _require(self.integrator in ("Euler", "implicitfast"),
+             f"integrator must be Euler or implicitfast, got {self.integrator!r}")
     for name in ("solver_iterations", "ls_iterations"):
       value = getattr(self, name)
       _require(isinstance(value, int) and value >= 1, f"{name} must be an int >= 1, got {value}")

@@ -152,13 +152,34 @@ def control(ctrl: Controller, pose, truth: Objects, scene: Scene, key, p_expl_ch
     k_cam, k_prox, k_u = jax.random.split(key_i, 3)
     seen_i = add_camera_noise(k_cam, truth_i, palette, p)
     activation = add_proximity_noise(k_prox, proximity(index, pose_i, scene, p), p)
-    u = jax.random.uniform(k_u)
-    new, row = transition(ctrl_i, seen_i, u, p_expl_chain, p_chain_expl, step, p)
+    new, row = transition(ctrl_i, seen_i, decision_draw(k_u), p_expl_chain, p_chain_expl, step,
+                          p)
     wheels = wheel_speeds(behaviour(new, seen_i, activation, strategy, p))
     return new, row, wheels
 
   keys = jax.random.split(key, w.n_robots)
   return jax.vmap(one_robot)(jnp.arange(w.n_robots), pose, truth, ctrl, keys)
+
+
+def decision_draw(key):
+  """The uniform draw ``u`` a robot compares with the probabilities (conditions 1 and 2)."""
+  return jax.random.uniform(key)
+
+
+def streams(seed):
+  """(placement key, run key) of a trial: everything random derives from the seed alone."""
+  return jax.random.split(jax.random.key(seed))
+
+
+def decision_draws(seed, n_steps: int, n_robots: int):
+  """(n_steps, n_robots) of the ``u`` draws the rollout makes, for the NumPy reference."""
+  _, run_key = streams(seed)
+
+  def at(t):
+    keys = jax.random.split(jax.random.fold_in(run_key, t), n_robots)
+    return jax.vmap(lambda k: decision_draw(jax.random.split(k, 3)[2]))(keys)
+
+  return jax.vmap(at)(jnp.arange(n_steps))
 
 
 def rollout(mjx_model, seed, p_expl_chain, p_chain_expl, w: World, n_steps: int,
@@ -169,7 +190,7 @@ def rollout(mjx_model, seed, p_expl_chain, p_chain_expl, w: World, n_steps: int,
   forward-explorer start, for scripted scenarios; the seed still drives every random draw.
   """
   p = w.params
-  place_key, run_key = jax.random.split(jax.random.key(seed))
+  place_key, run_key = streams(seed)
   pose0, placement_failed = place_robots(place_key, w)
   ctrl0 = initial_controller(w.n_robots)
   if start is not None:

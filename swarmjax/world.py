@@ -78,7 +78,7 @@ def build_mjcf(setup: Setup, params: Params, physics: Physics) -> str:
     <velocity site="drive{i}" gear="0 0 0 0 0 1" kv="{physics.kv_yaw}" forcelimited="true"
       forcerange="{-physics.torque_yaw} {physics.torque_yaw}"/>""")
   return f"""<mujoco model="swarmjax-{setup.n_robots}">
-  <option timestep="{physics.timestep}" gravity="0 0 0" integrator="implicitfast"
+  <option timestep="{physics.timestep}" gravity="0 0 0" integrator="{physics.integrator}"
     solver="{physics.solver}" iterations="{physics.solver_iterations}" ls_iterations="{physics.ls_iterations}"/>
   <default><geom condim="1" solref="{solref}" solimp="{solimp}"/></default>
   <worldbody>

@@ -33,3 +33,16 @@ def swarm_run(strategy: str):
   setup = sj.Setup(5, strategy)
   outcome, trace = sj.run_batch(setup, *swarm_inputs(), SWARM_STEPS, record=True)
   return setup, outcome, trace
+
+
+NOISE_FREE_SEEDS = (0, 1, 2, 3)
+NOISE_FREE_PAIRS = ((1.0, 0.01), (0.2, 0.05), (0.5, 0.002), (0.05, 0.5))
+NOISE_FREE_STEPS = 600
+
+
+@functools.lru_cache(maxsize=None)
+def noise_free_run(strategy, seeds=NOISE_FREE_SEEDS, pairs=NOISE_FREE_PAIRS):
+  """(outcome, trace) of a noise-free 4-trial, 5-robot, 600-step batch."""
+  p = np.array(pairs)
+  return sj.run_batch(sj.Setup(5, strategy), np.array(seeds), p[:, 0], p[:, 1], NOISE_FREE_STEPS,
+                      params=sj.Params().noise_free(), record=True)

@@ -50,6 +50,13 @@ def test_move_perpendicular_circles_clockwise():
                              atol=1e-6)
 
 
+def test_explorer_without_members_only_avoids_collisions():
+  activation = QUIET.copy()
+  activation[0] = 0.5
+  np.testing.assert_allclose(force(robot(FE), objects((2, X, 0.3, 1.0)), activation), [-0.5, 0],
+                             atol=1e-6)
+
+
 def test_avoid_collisions_eq_3_3():
   activation = QUIET.copy()
   activation[0], activation[4] = 0.5, 0.25  # ahead, and to the left (90 degrees)

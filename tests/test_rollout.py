@@ -1,15 +1,12 @@
 """Per-step invariants of whole swarms, determinism and trial independence, and emergent
 behaviour: 5 robots, every strategy, the default (noisy) model unless said otherwise."""
 
-import dataclasses
-import functools
-
 import numpy as np
 import pytest
 
 import swarmjax as sj
 from chains import bends, tail_rotation
-from conftest import N_EMERGENT, swarm_run
+from conftest import N_EMERGENT, noise_free_run, swarm_run
 from swarmjax.codes import SUCCESSOR, Colour, State
 
 FE, BE = State.FORWARD_EXPLORER, State.BACKWARD_EXPLORER
@@ -52,14 +49,6 @@ def test_state_changes_follow_the_table(strategy):
   # Every kind of transition happens somewhere in the batch.
   assert {(s, t) for s, t in zip(before[before != after], after[before != after])} >= {
       (FE, CL), (CL, FE), (CL, BE), (CL, CNL), (CNL, CL), (BE, FE)}
-
-
-@functools.lru_cache(maxsize=None)
-def noise_free_run(strategy, seeds=(0, 1, 2, 3), pairs=((1.0, 0.01), (0.2, 0.05), (0.5, 0.002),
-                                                        (0.05, 0.5))):
-  p = np.array(pairs)
-  return sj.run_batch(sj.Setup(5, strategy), np.array(seeds), p[:, 0], p[:, 1], 600,
-                      params=sj.Params().noise_free(), record=True)
 
 
 @pytest.mark.parametrize("strategy", sj.STRATEGIES)

@@ -1,0 +1,46 @@
+"""Differential tests: the JAX rollout against the plain NumPy + MuJoCo C reference, noise-free,
+from the same start and with the same decision draws."""
+
+import numpy as np
+import pytest
+
+import swarmjax as sj
+from conftest import NOISE_FREE_PAIRS, NOISE_FREE_SEEDS, NOISE_FREE_STEPS, noise_free_run
+from swarmjax.codes import Colour, State
+from swarmjax.reference import ReferenceTrial
+from swarmjax.trial import decision_draws
+
+# Positions: MJX computes in float32, MuJoCo C in float64; contacts turn rounding into offsets of
+# a few tenths of a millimetre (0.55 mm seen over these scenes), which free motion carries along.
+# 2 mm leaves room for that and is still far below anything the controller resolves. States can
+# part later, once such an offset tips a visibility or distance threshold (one of these twelve
+# trials parts at step 263), so states are compared over the first 250 steps.
+POSITION_TOLERANCE = 0.002
+AGREE_STEPS = 250
+
+
+def jax_leds(trace, b, t):
+  lit = np.isin(trace.state[b, t], [State.CHAIN_LAST, State.CHAIN_NOT_LAST]) & \
+      trace.positioned[b, t]
+  return np.where(lit, trace.colour[b, t], Colour.EXPLORER)
+
+
+@pytest.mark.parametrize("strategy", sj.STRATEGIES)
+def test_reference_agrees_with_jax_step_by_step(strategy):
+  _, trace = noise_free_run(strategy)
+  params = sj.Params().noise_free()
+  n = trace.state.shape[-1]
+  changes = 0
+  for b, (seed, (p_ec, p_ce)) in enumerate(zip(NOISE_FREE_SEEDS, NOISE_FREE_PAIRS)):
+    draws = np.asarray(decision_draws(seed, NOISE_FREE_STEPS, n))
+    ref = ReferenceTrial(sj.Setup(n, strategy), params, sj.Physics(), trace.pose[b, 0], seed,
+                         p_ec, p_ce, draws=draws)
+    for t in range(1, AGREE_STEPS + 1):
+      ref.step()
+      states, leds = ref.states()
+      np.testing.assert_array_equal(states, trace.state[b, t], err_msg=f"trial {b} step {t}")
+      np.testing.assert_array_equal(leds, jax_leds(trace, b, t), err_msg=f"trial {b} step {t}")
+      xy = ref.data.qpos.reshape(n, 3)[:, :2]
+      assert np.abs(xy - trace.pose[b, t, :, :2]).max() < POSITION_TOLERANCE, (b, t)
+    changes += int((trace.state[b, 1:AGREE_STEPS + 1] != trace.state[b, :AGREE_STEPS]).sum())
+  assert changes > 20  # the comparison covered real controller activity
