@@ -14,6 +14,7 @@ METRICS = {
                         ("max_distance_m", "max distance from the nest (m)")],
     "goal_search": [("success", "success rate"), ("completion_time_s", "completion time (s)")],
 }
+RATE_RANGES = ((0.0, 1.0), (0.0, 0.5))  # colour ranges of a rate's mean and sd
 
 
 def grid_stats(trials: pd.DataFrame, metric: str):
@@ -64,8 +65,10 @@ def setup_figure(trials, setup_id, metric, label, path):
   import matplotlib.pyplot as plt
   p_ec, p_ce, mean, sd = grid_stats(trials, metric)
   fig, axes = plt.subplots(1, 2, figsize=(9, 3.9))
-  for ax, values, what in ((axes[0], mean, "mean"), (axes[1], sd, "standard deviation")):
-    mesh = heatmap(ax, p_ec, p_ce, values, f"{what}")
+  ranges = RATE_RANGES if metric == "success" else ((None, None), (None, None))
+  for ax, values, what, (lo, hi) in ((axes[0], mean, "mean", ranges[0]),
+                                     (axes[1], sd, "standard deviation", ranges[1])):
+    mesh = heatmap(ax, p_ec, p_ce, values, f"{what}", lo, hi)
     fig.colorbar(mesh, ax=ax, shrink=0.85)
   n_seeds = trials.groupby(["p_expl_chain", "p_chain_expl"]).size().min()
   fig.suptitle(f"{setup_id}: {label} ({n_seeds} seeds per cell)", fontsize=10)
@@ -81,7 +84,6 @@ def overview_figure(trials, experiment, metric, label, path):
   strategies = [s for s in ("static", "aligning", "moving") if s in set(sub["strategy"])]
   column = "n_robots" if experiment == "chain_formation" else "prey_distance_cm"
   columns = sorted(sub[column].unique())
-  vmin, vmax = None, None
   stats = {}
   for s in strategies:
     for c in columns:
@@ -91,6 +93,8 @@ def overview_figure(trials, experiment, metric, label, path):
   finite = [v[2][np.isfinite(v[2])] for v in stats.values()]
   finite = np.concatenate(finite) if finite else np.array([0.0])
   vmin, vmax = (float(finite.min()), float(finite.max())) if finite.size else (0, 1)
+  if metric == "success":
+    vmin, vmax = RATE_RANGES[0]
   fig, axes = plt.subplots(len(strategies), len(columns), squeeze=False,
                            figsize=(3.3 * len(columns) + 0.8, 3.0 * len(strategies)))
   mesh = None
