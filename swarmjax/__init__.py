@@ -8,4 +8,5 @@ from swarmjax.trial import Outcome, Trace
 
 __version__ = "0.1.0"
 __all__ = ["Colour", "GRID_PROBABILITIES", "Outcome", "Params", "Physics", "STRATEGIES", "Setup",
-           "State", "Trace", "compiled_batch", "outcome_frame", "run_batch", "run_scenario", "__version__"]
+           "State", "Trace", "compiled_batch", "outcome_frame", "run_batch", "run_scenario",
+           "__version__"]

@@ -14,10 +14,10 @@ import jax.numpy as jnp
 from swarmjax.codes import Colour, State, is_chain_member_colour, previous_mask, \
   is_robot_colour, successor
 from swarmjax.config import Params
-from swarmjax.controller import Controller, Mode, closest, mode
+from swarmjax.controller import Controller, closest, mode
 from swarmjax.perception import Objects
 
-STATIC, ALIGNING, MOVING = "static", "aligning", "moving"
+STATIC, MOVING = "static", "moving"
 
 
 def unit(alpha):

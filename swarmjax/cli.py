@@ -121,6 +121,13 @@ def build_parser() -> argparse.ArgumentParser:
   sweep.add_argument("--physics", action="append", metavar="NAME=VALUE",
                      help="override a physics setting (repeatable; list below)")
   sweep.add_argument("--no-report", action="store_true", help="skip the figures at the end")
+  sweep.add_argument("--coordinator", metavar="HOST:PORT",
+                     help="jax.distributed coordinator, to share the sweep among several "
+                     "processes (hosts) writing to one --out (default: a single process)")
+  sweep.add_argument("--num-processes", type=int, default=1,
+                     help="processes taking part, with --coordinator (default: %(default)s)")
+  sweep.add_argument("--process-id", type=int, default=0,
+                     help="this process's index, with --coordinator (default: %(default)s)")
   sweep.add_argument("--quiet", action="store_true", help="no progress output")
 
   report = sub.add_parser("report", help="figures and report.md from a sweep folder's tables")
@@ -164,6 +171,20 @@ def sweep_config(args):
   return SweepConfig(params=params, physics=physics, **values)
 
 
+def start_distributed(args) -> None:
+  """Joins a jax.distributed job when --coordinator is given (before any computation)."""
+  if args.coordinator is None:
+    if args.num_processes != 1 or args.process_id != 0:
+      raise ValueError("--num-processes and --process-id need --coordinator")
+    return
+  if args.num_processes < 1 or not 0 <= args.process_id < args.num_processes:
+    raise ValueError(f"--process-id must lie in [0, {args.num_processes}) and --num-processes "
+                     "must be >= 1")
+  import jax
+  jax.distributed.initialize(coordinator_address=args.coordinator,
+                             num_processes=args.num_processes, process_id=args.process_id)
+
+
 def main(argv=None) -> int:
   parser = build_parser()
   args = parser.parse_args(argv)
@@ -171,6 +192,7 @@ def main(argv=None) -> int:
     if args.command == "sweep":
       from swarmjax.sweep import run_sweep
       config = sweep_config(args)
+      start_distributed(args)
       run_sweep(config, args.out, overwrite=args.overwrite, chunk=args.chunk,
                 progress=not args.quiet, report=not args.no_report)
       print(f"tables and figures in {args.out}")

@@ -264,10 +264,19 @@ def read_trials(out_dir: str) -> pd.DataFrame:
 
 def run_sweep(config: SweepConfig, out_dir: str, overwrite: bool = False,
               chunk: Optional[int] = None, progress: bool = True, report: bool = True) -> dict:
-  """Runs (or resumes) a sweep into ``out_dir``. Returns timings per setup."""
+  """Runs (or resumes) a sweep into ``out_dir``. Returns timings per setup.
+
+  Under ``jax.distributed`` (several processes, see ``swarmjax.cli``), process ``p`` of ``P`` runs
+  the chunks ``k`` with ``k % P == p`` on its own devices; whichever process finds a setup's
+  chunks complete merges them, and the summary and report are written once every setup is.
+  """
+  process, n_processes = jax.process_index(), jax.process_count()
   check_out_dir(out_dir, config, overwrite)
   if chunk is not None and chunk < 1:
     raise ValueError(f"chunk must be >= 1, got {chunk}")
+  if overwrite and n_processes > 1:
+    raise ValueError("--overwrite cannot be combined with several processes: clear the folder "
+                     "with one process first")
   if overwrite and os.path.isdir(out_dir):
     _clear(out_dir)
   os.makedirs(out_dir, exist_ok=True)
@@ -278,23 +287,32 @@ def run_sweep(config: SweepConfig, out_dir: str, overwrite: bool = False,
       json.dump(metadata(config), f, indent=1)
     os.replace(tmp, manifest)
 
-  devices = jax.devices()
+  devices = jax.local_devices()
   mesh = jax.sharding.Mesh(np.array(devices), ("trials",))
   shard = jax.sharding.NamedSharding(mesh, jax.sharding.PartitionSpec("trials"))
   replicate = jax.sharding.NamedSharding(mesh, jax.sharding.PartitionSpec())
   trials = config.trials()
   specs = config.setups()
-  bar = Progress(len(specs) * len(trials), enabled=progress)
+  share = len(trials) if n_processes == 1 else None
+  bar = Progress(len(specs) * share if share else 0, enabled=progress)
+  who = f"process {process} of {n_processes}, " if n_processes > 1 else ""
   bar.note(f"swarmjax sweep: {len(specs)} setups x {len(trials)} trials, {config.steps} steps, "
-           f"on {len(devices)} {devices[0].platform} device(s) -> {out_dir}")
+           f"{who}on {len(devices)} {devices[0].platform} device(s) -> {out_dir}")
   timings = {}
   for spec in specs:
     final = os.path.join(out_dir, f"{spec.setup_id}.parquet")
     if os.path.exists(final):
-      bar.skip(len(trials))
+      bar.skip(len(trials) if share else 0)
       continue
     timings[spec.setup_id] = _run_setup(spec, config, trials, out_dir, final, chunk, devices,
-                                        shard, replicate, bar)
+                                        shard, replicate, bar, process, n_processes)
+  incomplete = [s.setup_id for s in specs
+                if not os.path.exists(os.path.join(out_dir, f"{s.setup_id}.parquet"))
+                and not _merge_if_complete(s, config, out_dir)]
+  if incomplete:
+    bar.note(f"{len(incomplete)} setup(s) wait for other processes' chunks; the last process to "
+             "finish writes the summary")
+    return timings
   table = read_trials(out_dir)
   write_csv(summarize(table), os.path.join(out_dir, "summary.csv"), metadata(config))
   if report:
@@ -303,24 +321,54 @@ def run_sweep(config: SweepConfig, out_dir: str, overwrite: bool = False,
   return timings
 
 
-def _run_setup(spec, config, trials, out_dir, final, chunk, devices, shard, replicate, bar):
+def _chunk_plan(chunk_dir: str, size: int) -> int:
+  """The chunk size of a setup, fixed by whichever process (or run) starts the setup first, so
+  that resumed runs and other processes cut the trials the same way."""
+  path = os.path.join(chunk_dir, "plan.json")
+  try:
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL)
+  except FileExistsError:
+    for _ in range(100):  # another process may be writing it this instant
+      with open(path) as f:
+        text = f.read()
+      if text:
+        return int(json.loads(text)["chunk"])
+      time.sleep(0.05)
+    raise RuntimeError(f"{path} stays empty")
+  with os.fdopen(fd, "w") as f:
+    json.dump({"chunk": size}, f)
+  return size
+
+
+def _chunk_paths(chunk_dir: str, n_trials: int, size: int) -> list:
+  return [os.path.join(chunk_dir, f"{k:05d}.parquet") for k in range(math.ceil(n_trials / size))]
+
+
+def _run_setup(spec, config, trials, out_dir, final, chunk, devices, shard, replicate, bar,
+               process, n_processes):
   setup = spec.setup()
   n_dev = len(devices)
-  size = even_chunks(len(trials), chunk or auto_chunk(setup.n_robots, config.params, n_dev),
-                     n_dev)
   chunk_dir = os.path.join(out_dir, ".chunks", spec.setup_id)
   os.makedirs(chunk_dir, exist_ok=True)
-  starts = list(range(0, len(trials), size))
-  paths = [os.path.join(chunk_dir, f"{k:05d}.parquet") for k in range(len(starts))]
-  todo = [k for k, p in enumerate(paths) if not os.path.exists(p)]
-  bar.skip(sum(min(size, len(trials) - starts[k]) for k in range(len(starts)) if k not in todo))
+  size = _chunk_plan(chunk_dir, even_chunks(
+      len(trials), chunk or auto_chunk(setup.n_robots, config.params, n_dev), n_dev))
+  if size % n_dev:
+    raise ValueError(f"{spec.setup_id} was started with chunks of {size} trials, which {n_dev} "
+                     "devices cannot share evenly; resume it on a device count that divides it")
+  paths = _chunk_paths(chunk_dir, len(trials), size)
+  mine = [k for k in range(len(paths)) if k % n_processes == process]
+  todo = [k for k in mine if not os.path.exists(paths[k])]
+  if n_processes == 1:
+    bar.skip(sum(min(size, len(trials) - k * size) for k in mine if k not in todo))
+  else:
+    bar.total += sum(min(size, len(trials) - k * size) for k in todo)
   timing = {"chunk": size, "compile_s": 0.0, "run_s": 0.0}
   if todo:
     mjx_model, fn = compiled_batch(setup, config.params, config.physics, int(config.steps))
     mjx_model = jax.device_put(mjx_model, replicate)
     compiled = None
     for k in todo:
-      rows = trials.iloc[starts[k]:starts[k] + size]
+      rows = trials.iloc[k * size:(k + 1) * size]
       pad = size - len(rows)
       padded = pd.concat([rows, rows.iloc[[-1] * pad]]) if pad else rows
       seeds, p_ec, p_ce = validate_batch(setup, config.params, padded["seed"].to_numpy(),
@@ -339,14 +387,38 @@ def _run_setup(spec, config, trials, out_dir, final, chunk, devices, shard, repl
       seconds = time.perf_counter() - t0
       timing["run_s"] += seconds
       frame = _frame(spec, config, rows, outcome)
-      write_parquet(frame, paths[k], metadata(config, setup_id=spec.setup_id, chunk=k))
+      write_parquet(frame, paths[k], metadata(config, setup_id=spec.setup_id, chunk=k,
+                                              compile_s=timing["compile_s"], run_s=seconds))
       bar.update(spec.setup_id, len(rows), seconds)
-  merged = pd.concat([pd.read_parquet(p) for p in paths], ignore_index=True)
-  write_parquet(merged, final, metadata(config, setup_id=spec.setup_id, **timing))
-  shutil.rmtree(chunk_dir)
-  if not os.listdir(os.path.dirname(chunk_dir)):
-    os.rmdir(os.path.dirname(chunk_dir))
+  _merge_if_complete(spec, config, out_dir)
   return timing
+
+
+def _merge_if_complete(spec, config, out_dir) -> bool:
+  """Merges a setup's chunks into its table once all exist; True if the table exists."""
+  final = os.path.join(out_dir, f"{spec.setup_id}.parquet")
+  chunk_dir = os.path.join(out_dir, ".chunks", spec.setup_id)
+  if os.path.exists(final):
+    return True
+  plan = os.path.join(chunk_dir, "plan.json")
+  if not os.path.exists(plan):
+    return False
+  with open(plan) as f:
+    size = int(json.load(f)["chunk"])
+  paths = _chunk_paths(chunk_dir, len(config.trials()), size)
+  if not all(os.path.exists(p) for p in paths):
+    return False
+  metas = [read_metadata(p) for p in paths]
+  merged = pd.concat([pd.read_parquet(p) for p in paths], ignore_index=True)
+  write_parquet(merged, final, metadata(
+      config, setup_id=spec.setup_id, chunk=size,
+      compile_s=max(m["compile_s"] for m in metas), run_s=sum(m["run_s"] for m in metas)))
+  shutil.rmtree(chunk_dir, ignore_errors=True)
+  try:
+    os.rmdir(os.path.dirname(chunk_dir))
+  except OSError:
+    pass  # other setups still in progress
+  return True
 
 
 def _frame(spec: SetupSpec, config: SweepConfig, rows: pd.DataFrame, outcome) -> pd.DataFrame:

@@ -212,7 +212,8 @@ def rollout(mjx_model, seed, p_expl_chain, p_chain_expl, w: World, n_steps: int,
     data, gap = world.physics_step(mjx_model, data, wheels, p, w.physics)
     nan = nan | jnp.isnan(data.qpos).any() | jnp.isnan(data.qvel).any()
     trace = Trace(pose=pose, state=ctrl.state, colour=ctrl.colour, positioned=ctrl.positioned,
-                  saved=ctrl.saved, anchor=ctrl.anchor, join_step=ctrl.join_step, row=rows, wheels=wheels,
+                  saved=ctrl.saved, anchor=ctrl.anchor, join_step=ctrl.join_step, row=rows,
+                  wheels=wheels,
                   min_gap=gap, seen=truth.seen) if record else None
     return (data, new_ctrl, success_step, jnp.minimum(min_gap, gap), nan), trace
 

@@ -79,7 +79,8 @@ def build_mjcf(setup: Setup, params: Params, physics: Physics) -> str:
       forcerange="{-physics.torque_yaw} {physics.torque_yaw}"/>""")
   return f"""<mujoco model="swarmjax-{setup.n_robots}">
   <option timestep="{physics.timestep}" gravity="0 0 0" integrator="{physics.integrator}"
-    solver="{physics.solver}" iterations="{physics.solver_iterations}" ls_iterations="{physics.ls_iterations}"/>
+    solver="{physics.solver}" iterations="{physics.solver_iterations}"
+    ls_iterations="{physics.ls_iterations}"/>
   <default><geom condim="1" solref="{solref}" solimp="{solimp}"/></default>
   <worldbody>
     {''.join(static)}{''.join(bodies)}
@@ -93,7 +94,8 @@ def build_model(setup: Setup, params: Params, physics: Physics):
   """The MuJoCo model of a setup and its MJX counterpart."""
   physics.check(params)
   model = mujoco.MjModel.from_xml_string(build_mjcf(setup, params, physics))
-  return model, mjx.put_model(model)
+  # A local device: under jax.distributed, jax.devices()[0] may belong to another process.
+  return model, mjx.put_model(model, device=jax.local_devices()[0])
 
 
 def initial_data(mjx_model, pose: jax.Array):

@@ -4,6 +4,7 @@
 import json
 import os
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -135,6 +136,30 @@ def test_four_cpu_devices_give_the_one_device_tables(tmp_path, reference, cache)
   pd.testing.assert_frame_equal(sharded, reference)
 
 
+def free_port():
+  with socket.socket() as s:
+    s.bind(("localhost", 0))
+    return s.getsockname()[1]
+
+
+def test_two_processes_share_the_sweep_and_give_the_one_process_tables(tmp_path, reference,
+                                                                       cache):
+  out = str(tmp_path / "two")
+  address = f"localhost:{free_port()}"
+  runs = [cli(*TINY, "--out", out, "--coordinator", address, "--num-processes", "2",
+              "--process-id", str(i), env_extra=cache) for i in range(2)]
+  errors = [run.communicate(timeout=600)[1] for run in runs]
+  for run, err in zip(runs, errors):
+    assert run.returncode == 0, err
+  for i, err in enumerate(errors):
+    assert f"process {i} of 2" in err
+    assert "24/24 trials" in err  # three of the six chunks each
+  table = pd.read_parquet(os.path.join(out, "chain_formation-moving-n3.parquet"))
+  pd.testing.assert_frame_equal(table, reference)
+  assert os.path.exists(os.path.join(out, "summary.csv"))
+  assert not os.path.exists(os.path.join(out, ".chunks"))
+
+
 BAD = [
     (["--grid", "0,0.5"], "(0, 1]"),
     (["--grid", "0.5,1.5"], "(0, 1]"),
@@ -152,6 +177,9 @@ BAD = [
     (["--param", "gravity=1"], "NAME=VALUE"),
     (["--physics", "substeps=4"], "t_control"),
     (["--chunk", "0"], "chunk"),
+    (["--num-processes", "2"], "need --coordinator"),
+    (["--coordinator", "localhost:1", "--num-processes", "2", "--process-id", "2"],
+     "--process-id"),
 ]
 
 

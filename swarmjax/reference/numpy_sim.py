@@ -273,7 +273,8 @@ class ReferenceTrial:
     for _ in range(self.physics.substeps):
       mujoco.mj_step(self.model, self.data)
       if self.data.ncon:
-        self.max_penetration = max(self.max_penetration, -self.data.contact.dist[:self.data.ncon].min())
+        deepest = -self.data.contact.dist[:self.data.ncon].min()
+        self.max_penetration = max(self.max_penetration, deepest)
     self.t += 1
     return wheels
 
@@ -318,7 +319,8 @@ def run_reference_batch(setup: Setup, poses, seeds, p_expl_chain, p_chain_expl, 
                         params: Params = Params(), physics: Physics = Physics(),
                         processes: Optional[int] = None):
   """Runs one reference trial per process over all CPU cores; returns, per trial, the final
-  (states, LED colours, max penetration, seconds spent stepping). ``poses``: starts, or None for random placements."""
+  (states, LED colours, max penetration, seconds spent stepping). ``poses``: starts, or None
+  for random placements."""
   poses = [None] * len(seeds) if poses is None else poses
   jobs = [(setup, params, physics, pose, int(seed), float(pe), float(pc), n_steps)
           for pose, seed, pe, pc in zip(poses, seeds, np.broadcast_to(p_expl_chain, len(seeds)),
