@@ -43,8 +43,10 @@ def main(argv=None):
   parser.add_argument("--solver", default=sj.Physics().solver, choices=("Newton", "CG"))
   parser.add_argument("--iterations", type=int, default=sj.Physics().solver_iterations)
   parser.add_argument("--ls-iterations", type=int, default=sj.Physics().ls_iterations)
+  parser.add_argument("--r-init", type=float, default=sj.Params().r_init,
+                      help="placement radius (larger swarms need more room)")
   args = parser.parse_args(argv)
-  params = sj.Params()
+  params = sj.Params(r_init=args.r_init)
   physics = sj.Physics(timestep=params.t_control / args.substeps, substeps=args.substeps,
                        solver=args.solver, solver_iterations=args.iterations,
                        ls_iterations=args.ls_iterations)

@@ -89,6 +89,9 @@ def test_same_seed_repeats_and_trials_do_not_influence_each_other(strategy):
 
 
 def test_trial_alone_equals_trial_in_batch():
+  """Alone (a batch of one: another compiled shape, so XLA may vectorise the float32 arithmetic
+  differently) the trial takes every decision of its batched twin, and its positions agree to
+  rounding (3 um seen over 600 steps). Within one batch shape, companions change no bit (above)."""
   outcome, trace = noise_free_run("moving")
   alone, trace1 = sj.run_batch(sj.Setup(5, "moving"), [0], 1.0, 0.01, 600,
                                params=sj.Params().noise_free(), record=True)
@@ -126,3 +129,20 @@ def test_static_members_do_not_move():
   step = np.linalg.norm(trace.pose[:, 1:, :, :2] - trace.pose[:, :-1, :, :2], axis=-1)
   # A lit static member stands still unless something pushes it.
   assert np.median(step[still]) < 1e-4
+
+
+def test_scripted_chain_of_three_finds_the_prey_at_once():
+  """A lit static chain nest -> blue -> green -> red pointing at a prey just within reach."""
+  from scenes import member, swarm
+  params = sj.Params()
+  setup = sj.Setup(3, "static", prey_distance=params.prey_distance(3) - 0.01)
+  step = params.d_chain + params.r_sbot
+  pose = [[params.r_nest + params.d_chain + k * step, 0.0, np.pi / 2] for k in range(3)]
+  ctrl = swarm(member(Colour.BLUE, CNL), member(Colour.GREEN, CNL), member(Colour.RED, CL))
+  outcome, trace = sj.run_scenario(setup, pose, ctrl, 20, p_chain_expl=0.001,
+                                   params=params.noise_free())
+  assert outcome.success and outcome.completion_time == 0.0
+  assert outcome.n_chains == 1 and outcome.chain_length == 3
+  assert abs(outcome.max_distance - pose[2][0]) < 1e-3
+  assert np.abs(trace.wheels).max() == 0  # static members stand still
+  np.testing.assert_array_equal(trace.state[-1], [CNL, CNL, CL])
