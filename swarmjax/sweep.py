@@ -304,8 +304,8 @@ def run_sweep(config: SweepConfig, out_dir: str, overwrite: bool = False,
     if os.path.exists(final):
       bar.skip(len(trials) if share else 0)
       continue
-    timings[spec.setup_id] = _run_setup(spec, config, trials, out_dir, final, chunk, devices,
-                                        shard, replicate, bar, process, n_processes)
+    timings[spec.setup_id] = _run_setup(spec, config, trials, out_dir, chunk, devices, shard,
+                                        replicate, bar, process, n_processes)
   incomplete = [s.setup_id for s in specs
                 if not os.path.exists(os.path.join(out_dir, f"{s.setup_id}.parquet"))
                 and not _merge_if_complete(s, config, out_dir)]
@@ -344,8 +344,8 @@ def _chunk_paths(chunk_dir: str, n_trials: int, size: int) -> list:
   return [os.path.join(chunk_dir, f"{k:05d}.parquet") for k in range(math.ceil(n_trials / size))]
 
 
-def _run_setup(spec, config, trials, out_dir, final, chunk, devices, shard, replicate, bar,
-               process, n_processes):
+def _run_setup(spec, config, trials, out_dir, chunk, devices, shard, replicate, bar, process,
+               n_processes):
   setup = spec.setup()
   n_dev = len(devices)
   chunk_dir = os.path.join(out_dir, ".chunks", spec.setup_id)
@@ -399,6 +399,7 @@ def _merge_if_complete(spec, config, out_dir) -> bool:
   final = os.path.join(out_dir, f"{spec.setup_id}.parquet")
   chunk_dir = os.path.join(out_dir, ".chunks", spec.setup_id)
   if os.path.exists(final):
+    _remove_chunks(chunk_dir)  # left behind if a run stopped between merging and cleaning up
     return True
   plan = os.path.join(chunk_dir, "plan.json")
   if not os.path.exists(plan):
@@ -413,12 +414,19 @@ def _merge_if_complete(spec, config, out_dir) -> bool:
   write_parquet(merged, final, metadata(
       config, setup_id=spec.setup_id, chunk=size,
       compile_s=max(m["compile_s"] for m in metas), run_s=sum(m["run_s"] for m in metas)))
+  _remove_chunks(chunk_dir)
+  return True
+
+
+def _remove_chunks(chunk_dir: str) -> None:
+  """Removes a setup's chunk folder, and ``.chunks`` once no setup is in progress."""
+  if not os.path.isdir(chunk_dir):
+    return
   shutil.rmtree(chunk_dir, ignore_errors=True)
   try:
     os.rmdir(os.path.dirname(chunk_dir))
   except OSError:
     pass  # other setups still in progress
-  return True
 
 
 def _frame(spec: SetupSpec, config: SweepConfig, rows: pd.DataFrame, outcome) -> pd.DataFrame:
