@@ -210,6 +210,7 @@ def main(argv=None) -> int:
 
 
 def snapshot(args):
+  import jax
   import numpy as np
 
   import swarmjax as sj
@@ -220,7 +221,7 @@ def snapshot(args):
     raise ValueError("--panels must be >= 1")
   outcome, trace = sj.run_batch(setup, [args.seed], args.p_expl_chain, args.p_chain_expl,
                                 args.steps, record=True)
-  one = type(trace)(*(x[0] for x in trace))
+  one = jax.tree_util.tree_map(lambda x: x[0], trace)
   steps = np.linspace(0, args.steps - 1, args.panels).round().astype(int)
   os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
   title = (f"{args.strategy}, {args.robots} robots, seed {args.seed}, P expl->chain "

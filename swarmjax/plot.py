@@ -14,8 +14,8 @@ CHAIN_STATES = (State.CHAIN_LAST, State.CHAIN_NOT_LAST)
 
 def led_colours(trace: Trace, step: int) -> np.ndarray:
   """(n,) colour codes shown at ``step`` of a single-trial trace."""
-  lit = np.isin(trace.state[step], CHAIN_STATES) & trace.positioned[step]
-  return np.where(lit, trace.colour[step], Colour.EXPLORER)
+  lit = np.isin(trace.ctrl.state[step], CHAIN_STATES) & trace.ctrl.positioned[step]
+  return np.where(lit, trace.ctrl.colour[step], Colour.EXPLORER)
 
 
 def snapshots(trace: Trace, setup: Setup, params: Params, steps, path, title: str = "",

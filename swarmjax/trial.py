@@ -54,18 +54,13 @@ class World:
 class Trace(NamedTuple):
   """Per-step record of a trial (leading axis: control step), taken before each step acts.
 
-  pose (T, n, 3); state, colour, positioned, saved, anchor, join_step (T, n); row: table row that
-  fired at the step (T, n) (-1 none); wheels (T, n, 2); min_gap (T,) smallest body gap over
-  the step's substeps (m, negative = overlap); seen (T, n, n_obj) noise-free visibility.
+  pose (T, n, 3); ctrl: the Controller registers, each (T, n); row: table row that fired at the
+  step (T, n) (-1 none); wheels (T, n, 2); min_gap (T,) smallest body gap over the step's
+  substeps (m, negative = overlap); seen (T, n, n_obj) noise-free visibility.
   """
 
   pose: jax.Array
-  state: jax.Array
-  colour: jax.Array
-  positioned: jax.Array
-  saved: jax.Array
-  anchor: jax.Array
-  join_step: jax.Array
+  ctrl: Controller
   row: jax.Array
   wheels: jax.Array
   min_gap: jax.Array
@@ -211,10 +206,8 @@ def rollout(mjx_model, seed, p_expl_chain, p_chain_expl, w: World, n_steps: int,
                                      p_expl_chain, p_chain_expl, t, w.setup.strategy, w)
     data, gap = world.physics_step(mjx_model, data, wheels, p, w.physics)
     nan = nan | jnp.isnan(data.qpos).any() | jnp.isnan(data.qvel).any()
-    trace = Trace(pose=pose, state=ctrl.state, colour=ctrl.colour, positioned=ctrl.positioned,
-                  saved=ctrl.saved, anchor=ctrl.anchor, join_step=ctrl.join_step, row=rows,
-                  wheels=wheels,
-                  min_gap=gap, seen=truth.seen) if record else None
+    trace = Trace(pose=pose, ctrl=ctrl, row=rows, wheels=wheels, min_gap=gap,
+                  seen=truth.seen) if record else None
     return (data, new_ctrl, success_step, jnp.minimum(min_gap, gap), nan), trace
 
   init = (data0, ctrl0, jnp.asarray(-1, jnp.int32),

@@ -12,9 +12,9 @@ def links(trace, t):
 
   A link is the member a robot joined (its anchor) if that one is still lit and joined earlier.
   """
-  n = trace.state.shape[-1]
-  lit = np.isin(trace.state[t], CHAIN) & trace.positioned[t]
-  anchor, joined = trace.anchor[t], trace.join_step[t]
+  n = trace.ctrl.state.shape[-1]
+  lit = np.isin(trace.ctrl.state[t], CHAIN) & trace.ctrl.positioned[t]
+  anchor, joined = trace.ctrl.anchor[t], trace.ctrl.join_step[t]
   prev = np.full(n, -1)
   for i in np.flatnonzero(lit):
     a = anchor[i]
@@ -44,7 +44,7 @@ def bends(trace, t):
 def tail_rotation(trace):
   """Net angle (rad, counter-clockwise positive) swept around the nest by lit tail members
   (CHAIN_LAST) of a trial, summed over the steps where a robot is a tail at both ends."""
-  tail = (trace.state == State.CHAIN_LAST) & trace.positioned  # (T, n)
+  tail = (trace.ctrl.state == State.CHAIN_LAST) & trace.ctrl.positioned  # (T, n)
   angle = np.arctan2(trace.pose[..., 1], trace.pose[..., 0])
   turn = np.angle(np.exp(1j * (angle[1:] - angle[:-1])))
   return float((turn * (tail[1:] & tail[:-1])).sum())

@@ -20,16 +20,16 @@ AGREE_STEPS = 250
 
 
 def jax_leds(trace, b, t):
-  lit = np.isin(trace.state[b, t], [State.CHAIN_LAST, State.CHAIN_NOT_LAST]) & \
-      trace.positioned[b, t]
-  return np.where(lit, trace.colour[b, t], Colour.EXPLORER)
+  lit = np.isin(trace.ctrl.state[b, t], [State.CHAIN_LAST, State.CHAIN_NOT_LAST]) & \
+      trace.ctrl.positioned[b, t]
+  return np.where(lit, trace.ctrl.colour[b, t], Colour.EXPLORER)
 
 
 @pytest.mark.parametrize("strategy", sj.STRATEGIES)
 def test_reference_agrees_with_jax_step_by_step(strategy):
   _, trace = noise_free_run(strategy)
   params = sj.Params().noise_free()
-  n = trace.state.shape[-1]
+  n = trace.ctrl.state.shape[-1]
   changes = 0
   for b, (seed, (p_ec, p_ce)) in enumerate(zip(NOISE_FREE_SEEDS, NOISE_FREE_PAIRS)):
     draws = np.asarray(decision_draws(seed, NOISE_FREE_STEPS, n))
@@ -38,9 +38,9 @@ def test_reference_agrees_with_jax_step_by_step(strategy):
     for t in range(1, AGREE_STEPS + 1):
       ref.step()
       states, leds = ref.states()
-      np.testing.assert_array_equal(states, trace.state[b, t], err_msg=f"trial {b} step {t}")
+      np.testing.assert_array_equal(states, trace.ctrl.state[b, t], err_msg=f"trial {b} step {t}")
       np.testing.assert_array_equal(leds, jax_leds(trace, b, t), err_msg=f"trial {b} step {t}")
       xy = ref.data.qpos.reshape(n, 3)[:, :2]
       assert np.abs(xy - trace.pose[b, t, :, :2]).max() < POSITION_TOLERANCE, (b, t)
-    changes += int((trace.state[b, 1:AGREE_STEPS + 1] != trace.state[b, :AGREE_STEPS]).sum())
+    changes += int((trace.ctrl.state[b, 1:AGREE_STEPS + 1] != trace.ctrl.state[b, :AGREE_STEPS]).sum())
   assert changes > 20  # the comparison covered real controller activity

@@ -1,6 +1,7 @@
 """Per-step invariants of whole swarms, determinism and trial independence, and emergent
 behaviour: 5 robots, every strategy, the default (noisy) model unless said otherwise."""
 
+import jax
 import numpy as np
 import pytest
 
@@ -18,7 +19,7 @@ ALLOWED = {FE: {FE, CL, LC, LR}, BE: {BE, FE, LC, LR}, CL: {CL, CNL, FE, BE},
 
 
 def trial(trace, b):
-  return type(trace)(*(x[b] for x in trace))
+  return jax.tree_util.tree_map(lambda x: x[b], trace)
 
 
 @pytest.mark.parametrize("strategy", sj.STRATEGIES)
@@ -34,18 +35,18 @@ def test_no_nan_no_overlap_wheels_in_range(strategy):
 @pytest.mark.parametrize("strategy", sj.STRATEGIES)
 def test_state_changes_follow_the_table(strategy):
   _, _, trace = swarm_run(strategy)
-  before, after = trace.state[:, :-1], trace.state[:, 1:]
+  before, after = trace.ctrl.state[:, :-1], trace.ctrl.state[:, 1:]
   for src, targets in ALLOWED.items():
     moved_to = np.unique(after[before == src])
     assert set(moved_to.tolist()) <= {int(t) for t in targets}, (State(src), moved_to)
-  pos_before, pos_after = trace.positioned[:, :-1], trace.positioned[:, 1:]
+  pos_before, pos_after = trace.ctrl.positioned[:, :-1], trace.ctrl.positioned[:, 1:]
   joining = (before == CL) & ~pos_before
   assert set(np.unique(after[joining]).tolist()) <= {int(CL), int(FE)}
   assert not (pos_after & ~pos_before & (after != CL)).any()  # LEDs light up only as CHAIN_LAST
-  assert not ((trace.state == CNL) & ~trace.positioned).any()
+  assert not ((trace.ctrl.state == CNL) & ~trace.ctrl.positioned).any()
   assert not (((before == FE) & (after == CL)) & pos_after).any()  # joiners start unlit
   lost = np.isin(before, [LC, LR]) & np.isin(after, [FE, BE])
-  assert (after[lost] == trace.saved[:, :-1][lost]).all()  # back to the remembered sub-state
+  assert (after[lost] == trace.ctrl.saved[:, :-1][lost]).all()  # back to the remembered sub-state
   # Every kind of transition happens somewhere in the batch.
   assert {(s, t) for s, t in zip(before[before != after], after[before != after])} >= {
       (FE, CL), (CL, FE), (CL, BE), (CL, CNL), (CNL, CL), (BE, FE)}
@@ -55,17 +56,17 @@ def test_state_changes_follow_the_table(strategy):
 def test_lit_members_follow_their_previous_members_colour(strategy):
   """Noise-free (a misread colour may legitimately start a wrong join in the noisy model)."""
   _, trace = noise_free_run(strategy)
-  n = trace.state.shape[-1]
+  n = trace.ctrl.state.shape[-1]
   checked = 0
-  for b in range(trace.state.shape[0]):
-    for t in range(trace.state.shape[1]):
-      lit = np.isin(trace.state[b, t], [CL, CNL]) & trace.positioned[b, t]
+  for b in range(trace.ctrl.state.shape[0]):
+    for t in range(trace.ctrl.state.shape[1]):
+      lit = np.isin(trace.ctrl.state[b, t], [CL, CNL]) & trace.ctrl.positioned[b, t]
       for i in np.flatnonzero(lit):
-        a, joined = trace.anchor[b, t, i], trace.join_step[b, t]
+        a, joined = trace.ctrl.anchor[b, t, i], trace.ctrl.join_step[b, t]
         if a == n:
-          assert trace.colour[b, t, i] == Colour.BLUE
+          assert trace.ctrl.colour[b, t, i] == Colour.BLUE
         elif lit[a] and joined[a] < joined[i]:
-          assert trace.colour[b, t, i] == SUCCESSOR[trace.colour[b, t, a]]
+          assert trace.ctrl.colour[b, t, i] == SUCCESSOR[trace.ctrl.colour[b, t, a]]
         else:
           continue
         checked += 1
@@ -78,9 +79,7 @@ def test_same_seed_repeats_and_trials_do_not_influence_each_other(strategy):
   # Trial 0 again, now beside other companions (and trial 2's seed with another pair).
   again, trace2 = noise_free_run(strategy, seeds=(0, 7, 2, 9),
                                  pairs=((1.0, 0.01), (0.01, 0.01), (1.0, 1.0), (0.1, 0.1)))
-  for field in trace._fields:
-    np.testing.assert_array_equal(getattr(trace, field)[0], getattr(trace2, field)[0],
-                                  err_msg=field)
+  jax.tree_util.tree_map(lambda a, b: np.testing.assert_array_equal(a[0], b[0]), trace, trace2)
   for a, b in zip(outcome, again):
     np.testing.assert_array_equal(a[0], b[0])
   # Common random numbers: same seed, same start, whatever the pair.
@@ -95,7 +94,7 @@ def test_trial_alone_equals_trial_in_batch():
   outcome, trace = noise_free_run("moving")
   alone, trace1 = sj.run_batch(sj.Setup(5, "moving"), [0], 1.0, 0.01, 600,
                                params=sj.Params().noise_free(), record=True)
-  np.testing.assert_array_equal(trace1.state[0], trace.state[0])
+  np.testing.assert_array_equal(trace1.ctrl.state[0], trace.ctrl.state[0])
   np.testing.assert_allclose(trace1.pose[0], trace.pose[0], atol=1e-5)
 
 
@@ -124,7 +123,7 @@ def test_aligning_chains_are_straighter_than_static_ones():
 
 def test_static_members_do_not_move():
   _, _, trace = swarm_run("static")
-  lit = np.isin(trace.state, [CL, CNL]) & trace.positioned
+  lit = np.isin(trace.ctrl.state, [CL, CNL]) & trace.ctrl.positioned
   still = lit[:, 1:] & lit[:, :-1]
   step = np.linalg.norm(trace.pose[:, 1:, :, :2] - trace.pose[:, :-1, :, :2], axis=-1)
   # A lit static member stands still unless something pushes it.
@@ -145,4 +144,4 @@ def test_scripted_chain_of_three_finds_the_prey_at_once():
   assert outcome.n_chains == 1 and outcome.chain_length == 3
   assert abs(outcome.max_distance - pose[2][0]) < 1e-3
   assert np.abs(trace.wheels).max() == 0  # static members stand still
-  np.testing.assert_array_equal(trace.state[-1], [CNL, CNL, CL])
+  np.testing.assert_array_equal(trace.ctrl.state[-1], [CNL, CNL, CL])
