@@ -186,11 +186,11 @@ def rollout(mjx_model, seed, p_expl_chain, p_chain_expl, w: World, n_steps: int,
   """
   p = w.params
   place_key, run_key = streams(seed)
-  pose0, placement_failed = place_robots(place_key, w)
-  ctrl0 = initial_controller(w.n_robots)
-  if start is not None:
-    pose0, ctrl0 = jnp.asarray(start[0], pose0.dtype), start[1]
-    placement_failed = jnp.asarray(False)
+  if start is None:
+    pose0, placement_failed = place_robots(place_key, w)
+    ctrl0 = initial_controller(w.n_robots)
+  else:
+    pose0, ctrl0, placement_failed = jnp.asarray(start[0]), start[1], jnp.asarray(False)
   data0 = world.initial_data(mjx_model, pose0)
   nest_centre = jnp.asarray(world.nest_position(), pose0.dtype)
 
