@@ -37,12 +37,8 @@ def git_commit() -> str:
 
 
 def prey_distance_m(label_cm, params):
-  if label_cm is None:
-    return None
-  labels = dict(zip(config.GOAL_SEARCH_LABELS_CM, config.GOAL_SEARCH_CHAIN_LENGTHS))
-  if label_cm in labels:
-    return params.prey_distance(labels[label_cm])
-  return label_cm / 100
+  """None for no prey, else the label's distance (``Params.prey_distance_for_label``)."""
+  return None if label_cm is None else params.prey_distance_for_label(label_cm)
 
 
 def bench_one(setup, batch, steps, params, physics, repeats):

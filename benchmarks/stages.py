@@ -50,8 +50,7 @@ def main(argv=None):
   physics = sj.Physics(timestep=params.t_control / args.substeps, substeps=args.substeps,
                        solver=args.solver, solver_iterations=args.iterations,
                        ls_iterations=args.ls_iterations)
-  prey = params.prey_distance(5) if args.prey_cm == 270 else (
-      None if args.prey_cm <= 0 else args.prey_cm / 100)
+  prey = None if args.prey_cm <= 0 else params.prey_distance_for_label(args.prey_cm)
   setup = sj.Setup(args.robots, "moving", prey)
   w = World(setup, params, physics)
   _, mjx_model = world.build_model(setup, params, physics)

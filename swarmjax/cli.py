@@ -58,8 +58,6 @@ def parse_overrides(pairs, cls, what):
     try:
       if isinstance(default, tuple):
         out[name] = tuple(float(v) for v in value.split(","))
-      elif isinstance(default, bool):
-        out[name] = value.lower() in ("1", "true", "yes")
       else:
         out[name] = type(default)(value)
     except ValueError:

@@ -77,6 +77,14 @@ class Params:
     n = chain_length
     return n * self.d_chain + (n - 1) * self.r_sbot + self.d_camera
 
+  def prey_distance_for_label(self, label_cm: float) -> float:
+    """Metres for a prey label: the thesis's six labels stand for their formula distances; any
+    other value is plain cm from the nest's edge to the prey's edge."""
+    lengths = dict(zip(GOAL_SEARCH_LABELS_CM, GOAL_SEARCH_CHAIN_LENGTHS))
+    if label_cm in lengths:
+      return self.prey_distance(lengths[label_cm])
+    return label_cm / 100
+
 
 @dataclasses.dataclass(frozen=True)
 class Physics:

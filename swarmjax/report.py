@@ -50,8 +50,8 @@ def heatmap(ax, p_ec, p_ce, values, title, vmin=None, vmax=None, fmt="{:.2g}"):
   ax.set_title(title, fontsize=9)
   ax.tick_params(labelsize=7)
   if values.size <= 100:
-    lo, hi = np.nanmin(values) if np.isfinite(values).any() else 0, np.nanmax(values) \
-      if np.isfinite(values).any() else 1
+    finite = values[np.isfinite(values)]
+    lo, hi = (finite.min(), finite.max()) if finite.size else (0.0, 1.0)
     for i, y in enumerate(p_ec):
       for j, x in enumerate(p_ce):
         if np.isfinite(values[i, j]):

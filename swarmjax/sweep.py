@@ -98,20 +98,14 @@ class SweepConfig:
     for spec in self.setups():
       spec.setup().check(self.params)
 
-  def prey_distance_m(self, label_cm: float) -> float:
-    """The thesis's six labels stand for their formula distances; other values are plain cm."""
-    lengths = dict(zip(cfg.GOAL_SEARCH_LABELS_CM, cfg.GOAL_SEARCH_CHAIN_LENGTHS))
-    if label_cm in lengths:
-      return self.params.prey_distance(lengths[label_cm])
-    return label_cm / 100
-
   def setups(self) -> list:
     specs = []
     if "chain_formation" in self.experiments:
       specs += [SetupSpec("chain_formation", s, int(n)) for s in self.strategies
                 for n in self.robots]
     if "goal_search" in self.experiments:
-      specs += [SetupSpec("goal_search", s, int(self.goal_robots), d, self.prey_distance_m(d))
+      specs += [SetupSpec("goal_search", s, int(self.goal_robots), d,
+                          self.params.prey_distance_for_label(d))
                 for s in self.strategies for d in self.prey_distances_cm]
     return specs
 

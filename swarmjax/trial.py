@@ -152,8 +152,13 @@ def control(ctrl: Controller, pose, truth: Objects, scene: Scene, key, p_expl_ch
     wheels = wheel_speeds(behaviour(new, seen_i, activation, strategy, p))
     return new, row, wheels
 
-  keys = jax.random.split(key, w.n_robots)
-  return jax.vmap(one_robot)(jnp.arange(w.n_robots), pose, truth, ctrl, keys)
+  return jax.vmap(one_robot)(jnp.arange(w.n_robots), pose, truth, ctrl,
+                             robot_keys(key, w.n_robots))
+
+
+def robot_keys(step_key, n_robots: int):
+  """One key per robot for a control step, from that step's key."""
+  return jax.random.split(step_key, n_robots)
 
 
 def decision_draw(key):
@@ -171,7 +176,7 @@ def decision_draws(seed, n_steps: int, n_robots: int):
   _, run_key = streams(seed)
 
   def at(t):
-    keys = jax.random.split(jax.random.fold_in(run_key, t), n_robots)
+    keys = robot_keys(jax.random.fold_in(run_key, t), n_robots)
     return jax.vmap(lambda k: decision_draw(jax.random.split(k, 3)[2]))(keys)
 
   return jax.vmap(at)(jnp.arange(n_steps))
