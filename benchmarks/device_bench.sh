@@ -1,10 +1,16 @@
 #!/usr/bin/env bash
-# One device call: the JAX path on the GPU (10,000 steps; a cheaper-solver variant at 1,000
-# steps) and the NumPy + MuJoCo C reference on all the machine's CPU cores, all into $OUT.
+# One device call for issue 4: the headline rate (10 robots, goal search, 10,000 steps), the
+# NumPy + MuJoCo C reference on all CPU cores, the solver A/B, batch sizes, robot counts and the
+# per-stage split with XLA's byte counts. Everything lands in $OUT (JSON in $OUT/bench, logs).
 # Usage (on the device): bash benchmarks/device_bench.sh <git commit>
 source benchmarks/device_setup.sh || exit 1
 export SWARMJAX_GIT_COMMIT=${1:-unknown}
-timeout 220 python3 benchmarks/bench.py --steps 10000 --batch 2048 --out "$OUT"
-timeout 80 python3 benchmarks/bench.py --steps 1000 --batch 8192 --iterations 1 \
-  --ls-iterations 1 --out "$OUT"
-JAX_PLATFORMS=cpu timeout 100 python3 benchmarks/bench_reference.py --steps 1000 --out "$OUT"
+B="python3 benchmarks/bench.py --out $OUT/bench"
+mkdir -p "$OUT/bench"
+run() { local limit=$1; shift; echo "== $*"; timeout "$limit" "$@" 2>&1 | grep -v -i warp; }
+run 230 $B --steps 10000 --batch 8192
+JAX_PLATFORMS=cpu run 45 python3 benchmarks/bench_reference.py --steps 1000 --out "$OUT/bench"
+run 40 $B --steps 500 --batch 8192 --iterations 4 --ls-iterations 4
+run 70 $B --steps 500 --batch 1024 2048 4096 10000
+run 90 $B --robots 5 10 20 40 --r-init 0.7 --steps 100 --batch 2048
+run 70 python3 benchmarks/stages.py --batch 8192 --peak-gbs "${PEAK_GBS:-3350}"

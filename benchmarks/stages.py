@@ -5,6 +5,10 @@
 Stages: camera (noise-free rays for every robot), control (noise, proximity, transition,
 behaviour, wheel map), physics (the MJX substeps of one control step), and the whole step as the
 rollout runs it (with metrics). Each is jitted on its own over the batch and timed after warm-up.
+Next to each time: XLA's own estimate of the floating-point operations and bytes the compiled
+stage moves per trial, the rates they imply, and the time the bytes alone would take at the
+card's peak memory bandwidth (the floor for a memory-bound stage). One MJX substep is also
+compiled on its own, since XLA counts the body of a loop (the substep scan) only once.
 """
 
 import argparse
@@ -20,8 +24,17 @@ import numpy as np  # noqa: E402
 
 import swarmjax as sj  # noqa: E402
 from swarmjax import metrics, world  # noqa: E402
+from swarmjax.world import mjx  # noqa: E402
 from swarmjax.controller import initial_controller  # noqa: E402
 from swarmjax.trial import World, control, make_scene, observe, place_robots  # noqa: E402
+
+
+def compiled_cost(fn, *args):
+  """(compiled function, XLA's flops and bytes-accessed estimates for one call)."""
+  compiled = fn.lower(*args).compile()
+  cost = compiled.cost_analysis()
+  cost = cost[0] if isinstance(cost, (list, tuple)) else cost  # older jax: one per module
+  return compiled, float(cost.get("flops", 0.0)), float(cost.get("bytes accessed", 0.0))
 
 
 def timed(fn, *args, repeats=5):
@@ -43,6 +56,9 @@ def main(argv=None):
   parser.add_argument("--solver", default=sj.Physics().solver, choices=("Newton", "CG"))
   parser.add_argument("--iterations", type=int, default=sj.Physics().solver_iterations)
   parser.add_argument("--ls-iterations", type=int, default=sj.Physics().ls_iterations)
+  parser.add_argument("--peak-gbs", type=float, default=3350.0,
+                      help="card's memory bandwidth in GB/s for the floor estimate (H100 SXM: "
+                           "3350, H200: 4800)")
   parser.add_argument("--r-init", type=float, default=sj.Params().r_init,
                       help="placement radius (larger swarms need more room)")
   args = parser.parse_args(argv)
@@ -81,23 +97,34 @@ def main(argv=None):
     data, gap = world.physics_step(m, data, wheels, params, physics)
     return data, new, reached, gap
 
+  def substep(m, data):
+    return mjx.step(m, data)
+
   wheels = jnp.ones((args.batch, args.robots, 2)) * 0.5
-  t_cam = timed(jax.jit(jax.vmap(cam)), pose, ctrl)
-  t_ctl = timed(jax.jit(jax.vmap(ctl)), pose, ctrl, keys, p_ec, p_ce)
-  t_phys = timed(jax.jit(jax.vmap(phys, in_axes=(None, 0, 0))), mjx_model, data, wheels)
-  t_all = timed(jax.jit(jax.vmap(whole, in_axes=(None, 0, 0, 0, 0, 0))), mjx_model, data, ctrl,
-                keys, p_ec, p_ce)
+  stages = {
+      "camera only": (jax.vmap(cam), (pose, ctrl)),
+      "camera + control": (jax.vmap(ctl), (pose, ctrl, keys, p_ec, p_ce)),
+      "one MJX substep": (jax.vmap(substep, in_axes=(None, 0)), (mjx_model, data)),
+      f"physics ({physics.substeps} substeps)": (jax.vmap(phys, in_axes=(None, 0, 0)),
+                                                (mjx_model, data, wheels)),
+      "whole step": (jax.vmap(whole, in_axes=(None, 0, 0, 0, 0, 0)),
+                     (mjx_model, data, ctrl, keys, p_ec, p_ce)),
+  }
   device = jax.devices()[0].device_kind
-  per = lambda t: t / args.batch * 1e6  # noqa: E731
   print(f"{device}: {args.robots} robots, batch {args.batch}, {physics.substeps} substeps, "
         f"{physics.solver} {physics.solver_iterations}/{physics.ls_iterations} iterations; "
-        "per trial and control step:")
-  print(f"  camera only             {per(t_cam):9.2f} us")
-  print(f"  camera + control        {per(t_ctl):9.2f} us")
-  print(f"  physics ({physics.substeps} substeps)    {per(t_phys):9.2f} us")
-  print(f"  whole step              {per(t_all):9.2f} us  -> "
-        f"{args.batch / (t_all * 10_000):.2f} trials/s at 10,000 steps (batch {args.batch})")
-
+        "per trial (XLA cost estimates count a loop body once):")
+  print(f"  {'stage':24s} {'time':>10s} {'GFLOP/s':>9s} {'MFLOP':>8s} {'KB moved':>9s} "
+        f"{'GB/s':>7s} {'floor':>9s}")
+  for name, (fn, args_) in stages.items():
+    compiled, flops, nbytes = compiled_cost(jax.jit(fn), *args_)
+    t = timed(compiled, *args_) / args.batch
+    floor = nbytes / args.batch / (args.peak_gbs * 1e9)
+    print(f"  {name:24s} {t * 1e6:8.3f}us {flops / args.batch / t / 1e9:9.1f} "
+          f"{flops / args.batch / 1e6:8.3f} {nbytes / args.batch / 1e3:9.1f} "
+          f"{nbytes / args.batch / t / 1e9:7.0f} {floor * 1e6:7.3f}us")
+    if name == "whole step":
+      print(f"  -> {1 / (t * 10_000):.2f} trials/s at 10,000 steps (batch {args.batch})")
 
 if __name__ == "__main__":
   main()

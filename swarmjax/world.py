@@ -80,7 +80,11 @@ def build_mjcf(setup: Setup, params: Params, physics: Physics) -> str:
   return f"""<mujoco model="swarmjax-{setup.n_robots}">
   <option timestep="{physics.timestep}" gravity="0 0 0" integrator="{physics.integrator}"
     solver="{physics.solver}" iterations="{physics.solver_iterations}"
-    ls_iterations="{physics.ls_iterations}"/>
+    ls_iterations="{physics.ls_iterations}">
+    <!-- No joint has damping, so Euler's implicit damping pass (a second factorisation of the
+         mass matrix every step) would change nothing: skip it. -->
+    <flag eulerdamp="disable"/>
+  </option>
   <default><geom condim="1" solref="{solref}" solimp="{solimp}"/></default>
   <worldbody>
     {''.join(static)}{''.join(bodies)}

@@ -16,15 +16,15 @@ MAX_PENETRATION = 0.005
 
 
 @functools.lru_cache(maxsize=None)
-def stepper():
-  _, mjx_model = world.build_model(Setup(3, "static"), P, PH)
-  step = jax.jit(lambda m, d, wheels: world.physics_step(m, d, wheels, P, PH))
+def stepper(physics=PH):
+  _, mjx_model = world.build_model(Setup(3, "static"), P, physics)
+  step = jax.jit(lambda m, d, wheels: world.physics_step(m, d, wheels, P, physics))
   return mjx_model, step
 
 
-def drive(pose, wheels, n_steps):
+def drive(pose, wheels, n_steps, physics=PH):
   """Holds constant wheel speeds; returns the final data and each control step's smallest gap."""
-  mjx_model, step = stepper()
+  mjx_model, step = stepper(physics)
   data = world.initial_data(mjx_model, jnp.asarray(pose, jnp.float32))
   gaps = []
   for _ in range(n_steps):
@@ -42,6 +42,21 @@ def test_full_speed_collisions_stay_within_5mm():
   xy = np.asarray(world.pose(data))[:, :2]
   assert np.linalg.norm(xy[0] - xy[1]) > 2 * P.r_sbot - MAX_PENETRATION
   assert np.linalg.norm(xy[2]) > P.r_nest + P.r_sbot - MAX_PENETRATION
+
+
+def test_one_solver_iteration_is_converged():
+  # With frictionless (condim 1) contacts the solver's cost is nearly quadratic where contacts act,
+  # so one Newton step with one line-search step lands close to what 4 + 4 iterations reach:
+  # after 6 s of three robots pushing into each other and the nest, 75 um apart (tolerance 0.2 mm,
+  # a tenth of the reference comparison's tolerance).
+  assert (PH.solver, PH.solver_iterations, PH.ls_iterations) == ("Newton", 1, 1)
+  pose = [[0.3, 0.6, 0.0], [0.7, 0.6, np.pi], [0.5, 0.0, np.pi]]
+  wheels = [[1.0, 1.0], [1.0, 0.8], [0.7, 1.0]]
+  one, gaps_one = drive(pose, wheels, 60)
+  four, gaps_four = drive(pose, wheels, 60, Physics(solver_iterations=4, ls_iterations=4))
+  assert gaps_one.min() < 0  # contacts were active
+  np.testing.assert_allclose(np.asarray(one.qpos), np.asarray(four.qpos), atol=2e-4)
+  np.testing.assert_allclose(gaps_one, gaps_four, atol=2e-4)
 
 
 def test_drive_tracks_the_command_without_side_slip():
