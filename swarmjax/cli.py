@@ -131,6 +131,10 @@ def build_parser() -> argparse.ArgumentParser:
   report = sub.add_parser("report", help="figures and report.md from a sweep folder's tables")
   report.add_argument("dir", help="sweep output folder")
 
+  check = sub.add_parser("check", help="verify a finished sweep folder: every trial of its "
+                         "recorded config exactly once, values in range, summary.csv consistent")
+  check.add_argument("dir", help="sweep output folder")
+
   snap = sub.add_parser("snapshot", help="top-down pictures of one trial (PNG)",
                         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
   snap.add_argument("--strategy", default="moving", choices=cfg.STRATEGIES)
@@ -199,12 +203,28 @@ def main(argv=None) -> int:
       if not os.path.isdir(args.dir):
         raise ValueError(f"{args.dir!r} is not a folder")
       print(write_report(args.dir))
+    elif args.command == "check":
+      return check(args.dir)
     elif args.command == "snapshot":
       snapshot(args)
   except ValueError as error:
     print(f"swarmjax {args.command}: error: {error}", file=sys.stderr)
     return 2
   return 0
+
+
+def check(out_dir: str) -> int:
+  """Prints what ``swarmjax.check.check_sweep`` found; 0 when sound, 1 otherwise."""
+  from swarmjax.check import check_sweep
+  if not os.path.isdir(out_dir):
+    raise ValueError(f"{out_dir!r} is not a folder")
+  found = check_sweep(out_dir)
+  for problem in found.problems:
+    print(f"problem: {problem}")
+  verdict = "ok" if found.ok else f"{len(found.problems)} problem(s)"
+  print(f"{verdict}: {found.n_trials:,} trials in {found.n_setups} setup tables, "
+        f"{found.n_nan} with NaN ({out_dir})")
+  return 0 if found.ok else 1
 
 
 def snapshot(args):

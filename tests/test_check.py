@@ -1,0 +1,83 @@
+"""`swarmjax check`: the committed smoke results pass; each kind of damage to a copy is caught."""
+
+import json
+import os
+import shutil
+
+import pandas as pd
+import pytest
+
+from swarmjax import cli
+from swarmjax.check import check_sweep
+from swarmjax.sweep import read_metadata, write_parquet
+
+SMOKE = os.path.join(os.path.dirname(__file__), "..", "results", "smoke")
+TABLE = "chain_formation-moving-n5.parquet"
+
+
+@pytest.fixture
+def sweep_copy(tmp_path):
+  out = tmp_path / "sweep"
+  shutil.copytree(SMOKE, out)
+  return str(out)
+
+
+def rewrite(out, edit, table=TABLE):
+  path = os.path.join(out, table)
+  meta = read_metadata(path)
+  write_parquet(edit(pd.read_parquet(path)), path, meta)
+
+
+def test_committed_smoke_results_pass():
+  found = check_sweep(SMOKE)
+  assert found.ok, found.problems
+  assert (found.n_setups, found.n_trials) == (2, 72)
+
+
+def test_missing_trial(sweep_copy):
+  rewrite(sweep_copy, lambda f: f.iloc[1:])
+  assert any("1 trial(s) of the config are missing" in p for p in check_sweep(sweep_copy).problems)
+
+
+def test_duplicated_trial(sweep_copy):
+  rewrite(sweep_copy, lambda f: pd.concat([f, f.iloc[[3]]], ignore_index=True))
+  assert any("more than once" in p for p in check_sweep(sweep_copy).problems)
+
+
+def test_trial_outside_the_config(sweep_copy):
+  rewrite(sweep_copy, lambda f: f.assign(seed=f["seed"].where(f.index != 0, 99)))
+  problems = check_sweep(sweep_copy).problems
+  assert any("not in the config" in p for p in problems)
+  assert any("missing" in p for p in problems)
+
+
+def test_value_out_of_range(sweep_copy):
+  rewrite(sweep_copy, lambda f: f.assign(n_chains=f["n_chains"].where(f.index != 5, 99)))
+  assert any("n_chains outside" in p for p in check_sweep(sweep_copy).problems)
+
+
+def test_summary_that_does_not_match(sweep_copy):
+  path = os.path.join(sweep_copy, "summary.csv")
+  with open(path) as f:
+    first = f.readline()
+  table = pd.read_csv(path, comment="#")
+  table.loc[0, "n_chains_mean"] += 0.5
+  with open(path, "w") as f:
+    f.write(first)
+    table.to_csv(f, index=False)
+  assert any("n_chains_mean" in p for p in check_sweep(sweep_copy).problems)
+
+
+def test_config_mismatch_and_missing_table(sweep_copy, capsys):
+  manifest = os.path.join(sweep_copy, "sweep.json")
+  with open(manifest) as f:
+    meta = json.load(f)
+  meta["config"]["steps"] = 301
+  with open(manifest, "w") as f:
+    json.dump(meta, f)
+  os.remove(os.path.join(sweep_copy, "goal_search-moving-d180.parquet"))
+  problems = check_sweep(sweep_copy).problems
+  assert any("another config" in p for p in problems)
+  assert any("goal_search-moving-d180: table missing" in p for p in problems)
+  assert cli.main(["check", sweep_copy]) == 1
+  assert "problem(s)" in capsys.readouterr().out
