@@ -7,6 +7,8 @@ source benchmarks/device_setup.sh || exit 1
 export SWARMJAX_GIT_COMMIT=${1:-unknown}
 B="python3 benchmarks/bench.py --out $OUT/bench"
 mkdir -p "$OUT/bench"
+# Peak memory bandwidth for the floor estimate: H100 SXM 3.35 TB/s, H200 4.8 TB/s.
+nvidia-smi --query-gpu=name --format=csv,noheader | grep -q H200 && PEAK_GBS=4800
 run() { local limit=$1; shift; echo "== $*"; timeout "$limit" "$@" 2>&1 | grep -v -i warp; }
 run 230 $B --steps 10000 --batch 8192
 JAX_PLATFORMS=cpu run 45 python3 benchmarks/bench_reference.py --steps 1000 --out "$OUT/bench"
