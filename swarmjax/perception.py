@@ -60,9 +60,11 @@ def cast_rays(origin, heading, angles, scene: Scene, visible):
   Returns (dist, obj): (n_rays,) distance to the first perimeter hit (inf on a miss) and the
   index of the object hit.
   """
-  direction = jnp.stack([jnp.cos(heading + angles), jnp.sin(heading + angles)], -1)  # (R, 2)
+  cos, sin = jnp.cos(heading + angles)[:, None], jnp.sin(heading + angles)[:, None]  # (R, 1)
   rel = scene.centre - origin  # (O, 2)
-  along = direction @ rel.T  # (R, O): projection of each centre on each ray
+  # (R, O) projection of each centre on each ray, written elementwise (not as a matrix product)
+  # so that XLA fuses it with the reductions below and never stores an (R, O) array.
+  along = cos * rel[None, :, 0] + sin * rel[None, :, 1]
   perp2 = jnp.sum(rel**2, -1)[None, :] - along**2
   half_chord2 = scene.radius[None, :]**2 - perp2
   hits = visible[None, :] & (half_chord2 >= 0) & (along > 0)
@@ -82,8 +84,9 @@ def camera(index, pose, scene: Scene, params: Params) -> Objects:
   hit = returned[:, None] & (ray_obj[:, None] == jnp.arange(n_obj)[None, :])  # (R, O)
   seen = hit.any(0)
   dist = jnp.min(jnp.where(hit, ray_dist[:, None], jnp.inf), axis=0)
-  weight = hit.astype(angles.dtype).T  # (O, R)
-  bearing = jnp.arctan2(weight @ jnp.sin(angles), weight @ jnp.cos(angles))
+  # Sums over the rays as masked reductions (fused), not as matrix products.
+  bearing = jnp.arctan2(jnp.sum(jnp.where(hit, jnp.sin(angles)[:, None], 0.0), axis=0),
+                        jnp.sum(jnp.where(hit, jnp.cos(angles)[:, None], 0.0), axis=0))
   return Objects(seen=seen, dist=jnp.where(seen, dist, jnp.inf),
                  bearing=jnp.where(seen, bearing, 0.0),
                  colour=jnp.where(seen, scene.colour, Colour.NONE))
