@@ -10,11 +10,12 @@ mkdir -p "$OUT/bench"
 # Peak memory bandwidth for the floor estimate: H100 SXM 3.35 TB/s, H200 4.8 TB/s.
 nvidia-smi --query-gpu=name --format=csv,noheader | grep -q H200 && PEAK_GBS=4800
 run() { local limit=$1; shift; echo "== $*"; timeout "$limit" "$@" 2>&1 | grep -v -i warp; }
-run 230 $B --steps 10000 --batch 8192
+# Most important first: a call cut short by the session's device time keeps what finished.
+run 260 $B --steps 10000 --batch 8192
 JAX_PLATFORMS=cpu run 45 python3 benchmarks/bench_reference.py --steps 1000 --out "$OUT/bench"
-run 40 $B --steps 500 --batch 8192 --iterations 4 --ls-iterations 4
-run 70 $B --steps 300 --batch 1024 2048 4096 10000
-run 90 $B --robots 5 10 20 40 --r-init 0.7 --steps 100 --batch 2048
 run 70 python3 benchmarks/stages.py --batch 8192 --peak-gbs "${PEAK_GBS:-3350}"
+run 60 $B --steps 300 --batch 1024 4096 10000
+run 70 $B --robots 5 20 40 --r-init 0.7 --steps 100 --batch 2048
+run 40 $B --steps 500 --batch 8192 --iterations 4 --ls-iterations 4
 run 70 python3 benchmarks/mjx_variants.py --batch 8192 --substeps 20 --only \
   "Newton 4/4, eulerdamp on" "Newton 1/1 (default)" "no actuators, no hinge (nv = 2n)"
