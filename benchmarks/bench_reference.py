@@ -19,6 +19,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 import swarmjax as sj  # noqa: E402
 from benchmarks.bench import git_commit, prey_distance_m  # noqa: E402
 from swarmjax.reference import run_reference_batch  # noqa: E402
+from swarmjax.reference.numpy_sim import reference_physics  # noqa: E402
 
 
 def main(argv=None):
@@ -47,6 +48,8 @@ def main(argv=None):
       "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
       "setup": {"n_robots": setup.n_robots, "strategy": setup.strategy,
                 "prey_distance_m": setup.prey_distance}, "prey_label_cm": label,
+      "solver_iterations": reference_physics(physics).solver_iterations,
+      "ls_iterations": reference_physics(physics).ls_iterations,
       "trials": args.trials, "steps": args.steps, "run_s": seconds,
       "trials_per_s": args.trials / seconds,
       "trials_per_s_at_10000_steps": args.trials / seconds * args.steps / 10_000,

@@ -8,6 +8,7 @@ written again here, as if/else code that follows SPEC sections 4-6 line by line.
 """
 
 import contextlib
+import dataclasses
 import io
 import math
 import multiprocessing
@@ -23,6 +24,20 @@ from swarmjax.world import build_mjcf, nest_position, prey_position
 
 with contextlib.redirect_stdout(io.StringIO()):
   import mujoco
+
+# MuJoCo C's Newton solver with one iteration and one line-search step is not converged in
+# sustained contacts (overlaps up to 5.1 mm over 16 noisy 10-robot trials of 1,000 steps, against
+# 1.3 mm with 4 + 4), unlike MJX's (within 0.1 mm of 4 + 4, tests/test_world.py). The reference
+# is the yardstick, so it always runs the C solver with at least these iterations.
+CONVERGED_SOLVER_ITERATIONS = 4
+
+
+def reference_physics(physics: Physics) -> Physics:
+  """``physics`` with the solver iterations raised to ``CONVERGED_SOLVER_ITERATIONS``."""
+  return dataclasses.replace(
+      physics, solver_iterations=max(physics.solver_iterations, CONVERGED_SOLVER_ITERATIONS),
+      ls_iterations=max(physics.ls_iterations, CONVERGED_SOLVER_ITERATIONS))
+
 
 FE, BE = State.FORWARD_EXPLORER, State.BACKWARD_EXPLORER
 CL, CNL = State.CHAIN_LAST, State.CHAIN_NOT_LAST
@@ -63,8 +78,8 @@ class ReferenceTrial:
 
   def __init__(self, setup: Setup, params: Params, physics: Physics, pose, seed: int = 0,
                p_expl_chain: float = 0.01, p_chain_expl: float = 0.001, draws=None):
-    self.setup, self.p, self.physics = setup, params, physics
-    self.model = mujoco.MjModel.from_xml_string(build_mjcf(setup, params, physics))
+    self.setup, self.p, self.physics = setup, params, reference_physics(physics)
+    self.model = mujoco.MjModel.from_xml_string(build_mjcf(setup, params, self.physics))
     self.data = mujoco.MjData(self.model)
     self.data.qpos[:] = np.asarray(pose, float).reshape(-1)
     mujoco.mj_forward(self.model, self.data)
