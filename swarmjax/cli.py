@@ -118,6 +118,9 @@ def build_parser() -> argparse.ArgumentParser:
                      help="override a model parameter (repeatable; list below)")
   sweep.add_argument("--physics", action="append", metavar="NAME=VALUE",
                      help="override a physics setting (repeatable; list below)")
+  sweep.add_argument("--time-limit", type=float, metavar="SECONDS",
+                     help="stop cleanly between chunks before the next one would end past this "
+                          "many seconds (for wall-time-limited jobs; rerun to carry on)")
   sweep.add_argument("--no-report", action="store_true", help="skip the figures at the end")
   sweep.add_argument("--coordinator", metavar="HOST:PORT",
                      help="jax.distributed coordinator, to share the sweep among several "
@@ -196,8 +199,11 @@ def main(argv=None) -> int:
       config = sweep_config(args)
       start_distributed(args)
       run_sweep(config, args.out, overwrite=args.overwrite, chunk=args.chunk,
-                progress=not args.quiet, report=not args.no_report)
-      print(f"tables and figures in {args.out}")
+                progress=not args.quiet, report=not args.no_report, time_limit=args.time_limit)
+      if os.path.exists(os.path.join(args.out, "summary.csv")):
+        print(f"tables and figures in {args.out}")
+      else:
+        print(f"unfinished: rerun the same command to carry on ({args.out})")
     elif args.command == "report":
       from swarmjax.report import write_report
       if not os.path.isdir(args.dir):

@@ -256,9 +256,31 @@ def read_trials(out_dir: str) -> pd.DataFrame:
                    ignore_index=True)
 
 
+class Deadline:
+  """Stops a sweep between chunks once the next one would end past ``limit`` seconds after the
+  start, judging by the last chunk's run time and, before a setup's first chunk, its compile
+  time as well (``None``: no limit)."""
+
+  def __init__(self, limit: Optional[float]):
+    self.limit, self.start = limit, time.monotonic()
+    self.last_run, self.last_compile = 0.0, 0.0
+    self.reached = False
+
+  def allows(self, needs_compile: bool) -> bool:
+    if self.limit is None:
+      return True
+    expected = self.last_run + (self.last_compile if needs_compile else 0.0)
+    self.reached = time.monotonic() - self.start + expected > self.limit
+    return not self.reached
+
+
 def run_sweep(config: SweepConfig, out_dir: str, overwrite: bool = False,
-              chunk: Optional[int] = None, progress: bool = True, report: bool = True) -> dict:
+              chunk: Optional[int] = None, progress: bool = True, report: bool = True,
+              time_limit: Optional[float] = None) -> dict:
   """Runs (or resumes) a sweep into ``out_dir``. Returns timings per setup.
+
+  ``time_limit`` (seconds): stop cleanly between chunks before the next would end past it (see
+  ``Deadline``); the same call again carries on.
 
   Under ``jax.distributed`` (several processes, see ``swarmjax.cli``), process ``p`` of ``P`` runs
   the chunks ``k`` with ``k % P == p`` on its own devices; whichever process finds a setup's
@@ -268,6 +290,9 @@ def run_sweep(config: SweepConfig, out_dir: str, overwrite: bool = False,
   check_out_dir(out_dir, config, overwrite)
   if chunk is not None and chunk < 1:
     raise ValueError(f"chunk must be >= 1, got {chunk}")
+  if time_limit is not None and not time_limit >= 0:
+    raise ValueError(f"time limit must be >= 0 seconds, got {time_limit}")
+  deadline = Deadline(time_limit)
   if overwrite and n_processes > 1:
     raise ValueError("--overwrite cannot be combined with several processes: clear the folder "
                      "with one process first")
@@ -299,7 +324,11 @@ def run_sweep(config: SweepConfig, out_dir: str, overwrite: bool = False,
       bar.skip(len(trials) if share else 0)
       continue
     timings[spec.setup_id] = _run_setup(spec, config, trials, out_dir, chunk, devices, shard,
-                                        replicate, bar, process, n_processes)
+                                        replicate, bar, process, n_processes, deadline)
+    if deadline.reached:
+      bar.note(f"stopped before the time limit of {time_limit:g} s: {bar.done}/{bar.total} "
+               "trials done; run the same command again to carry on")
+      return timings
   incomplete = [s.setup_id for s in specs
                 if not os.path.exists(os.path.join(out_dir, f"{s.setup_id}.parquet"))
                 and not _merge_if_complete(s, config, out_dir)]
@@ -339,7 +368,7 @@ def _chunk_paths(chunk_dir: str, n_trials: int, size: int) -> list:
 
 
 def _run_setup(spec, config, trials, out_dir, chunk, devices, shard, replicate, bar, process,
-               n_processes):
+               n_processes, deadline):
   setup = spec.setup()
   n_dev = len(devices)
   chunk_dir = os.path.join(out_dir, ".chunks", spec.setup_id)
@@ -362,6 +391,8 @@ def _run_setup(spec, config, trials, out_dir, chunk, devices, shard, replicate, 
     mjx_model = jax.device_put(mjx_model, replicate)
     compiled = None
     for k in todo:
+      if not deadline.allows(needs_compile=compiled is None):
+        return timing
       rows = trials.iloc[k * size:(k + 1) * size]
       pad = size - len(rows)
       padded = pd.concat([rows, rows.iloc[[-1] * pad]]) if pad else rows
@@ -372,13 +403,13 @@ def _run_setup(spec, config, trials, out_dir, chunk, devices, shard, replicate, 
       if compiled is None:
         t0 = time.perf_counter()
         compiled = fn.lower(mjx_model, *args).compile()
-        timing["compile_s"] = time.perf_counter() - t0
+        timing["compile_s"] = deadline.last_compile = time.perf_counter() - t0
         bar.note(f"compiled {spec.setup_id} in {timing['compile_s']:.1f} s "
                  f"(chunks of {size} trials)")
       t0 = time.perf_counter()
       outcome, _ = compiled(mjx_model, *args)
       outcome = jax.tree_util.tree_map(lambda x: np.asarray(x)[:len(rows)], outcome)
-      seconds = time.perf_counter() - t0
+      seconds = deadline.last_run = time.perf_counter() - t0
       timing["run_s"] += seconds
       frame = _frame(spec, config, rows, outcome)
       write_parquet(frame, paths[k], metadata(config, setup_id=spec.setup_id, chunk=k,

@@ -105,6 +105,17 @@ def test_sigkill_then_resume_gives_the_uninterrupted_tables(tmp_path, reference,
   pd.testing.assert_frame_equal(resumed, reference)
 
 
+def test_time_limit_stops_between_chunks_and_the_rerun_completes(tmp_path, reference):
+  out = str(tmp_path / "limited")
+  run_sweep(tiny_config(), out, chunk=8, progress=False, report=False, time_limit=0.0)
+  assert not os.path.exists(os.path.join(out, "chain_formation-moving-n3.parquet"))
+  chunk_dir = os.path.join(out, ".chunks", "chain_formation-moving-n3")
+  assert [p for p in os.listdir(chunk_dir) if p.endswith(".parquet")] == []
+  run_sweep(tiny_config(), out, chunk=8, progress=False, report=False, time_limit=1e6)
+  table = pd.read_parquet(os.path.join(out, "chain_formation-moving-n3.parquet"))
+  pd.testing.assert_frame_equal(table, reference)
+
+
 def test_other_config_into_the_same_folder_is_refused(tmp_path):
   out = str(tmp_path / "one")
   config = SweepConfig(experiments=("chain_formation",), strategies=("static",), robots=(2,),
@@ -177,6 +188,7 @@ BAD = [
     (["--param", "gravity=1"], "NAME=VALUE"),
     (["--physics", "substeps=4"], "t_control"),
     (["--chunk", "0"], "chunk"),
+    (["--time-limit", "-1"], "time limit"),
     (["--num-processes", "2"], "need --coordinator"),
     (["--coordinator", "localhost:1", "--num-processes", "2", "--process-id", "2"],
      "--process-id"),
