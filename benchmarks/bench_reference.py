@@ -41,6 +41,7 @@ def main(argv=None):
   results = run_reference_batch(setup, None, list(range(args.trials)), 0.01, 0.001, args.steps,
                                 params, physics, processes=args.processes)
   seconds = time.perf_counter() - t0
+  solver = reference_physics(physics)  # what the reference's MuJoCo C ran
   result = {
       "implementation": "numpy+mujoco-c reference", "host": platform.node(),
       "cpu_count": os.cpu_count(), "processes": args.processes, "mujoco": sj.world.mujoco.__version__,
@@ -48,8 +49,7 @@ def main(argv=None):
       "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
       "setup": {"n_robots": setup.n_robots, "strategy": setup.strategy,
                 "prey_distance_m": setup.prey_distance}, "prey_label_cm": label,
-      "solver_iterations": reference_physics(physics).solver_iterations,
-      "ls_iterations": reference_physics(physics).ls_iterations,
+      "solver_iterations": solver.solver_iterations, "ls_iterations": solver.ls_iterations,
       "trials": args.trials, "steps": args.steps, "run_s": seconds,
       "trials_per_s": args.trials / seconds,
       "trials_per_s_at_10000_steps": args.trials / seconds * args.steps / 10_000,

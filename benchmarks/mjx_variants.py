@@ -21,17 +21,19 @@ import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 
 import swarmjax as sj  # noqa: E402
+from benchmarks.stages import compiled_cost  # noqa: E402
 from swarmjax import world  # noqa: E402
 from swarmjax.trial import World, place_robots  # noqa: E402
 from swarmjax.world import mujoco, mjx  # noqa: E402
 
-# name: (Physics overrides, MuJoCo <flag> attributes, drop the actuators, drop the hinge)
+# name: (Physics overrides, the MuJoCo <flag> element's attributes ("": swarmjax's own), drop the
+# actuators, drop the hinge)
 VARIANTS = {
     "Newton 4/4, eulerdamp on": (dict(solver_iterations=4, ls_iterations=4), 'eulerdamp="enable"',
                                  False, False),
     "Newton 4/4": (dict(solver_iterations=4, ls_iterations=4), "", False, False),
     "Newton 1/1 (default)": ({}, "", False, False),
-    "Newton 1/1, no warmstart": ({}, 'warmstart="disable"', False, False),
+    "Newton 1/1, no warmstart": ({}, 'eulerdamp="disable" warmstart="disable"', False, False),
     "CG 4/4": (dict(solver="CG", solver_iterations=4, ls_iterations=4), "", False, False),
     "no actuators (forces applied)": ({}, "", True, False),
     "no actuators, no hinge (nv = 2n)": ({}, "", True, True),
@@ -41,8 +43,9 @@ VARIANTS = {
 def model_xml(setup, params, physics, flags, no_actuators, no_hinge):
   xml = world.build_mjcf(setup, params, physics)
   if flags:
-    xml = re.sub(r'<flag eulerdamp="disable"/>', f'<flag eulerdamp="disable" {flags}/>', xml)
-    xml = xml.replace('eulerdamp="disable" eulerdamp="enable"', 'eulerdamp="enable"')
+    own = '<flag eulerdamp="disable"/>'
+    assert own in xml, "world.build_mjcf's <flag> element changed"
+    xml = xml.replace(own, f"<flag {flags}/>")
   if no_actuators:
     xml = re.sub(r"<actuator>.*</actuator>", "", xml, flags=re.S)
   if no_hinge:
@@ -65,9 +68,7 @@ def measure(name, setup, params, pose, batch, substeps, overrides, flags, no_act
   else:
     ctrl = jnp.array([params.v_max, 0.0, 0.5] * n, data.qpos.dtype)
     data = data.replace(ctrl=jnp.broadcast_to(ctrl, data.ctrl.shape))
-  one = jax.jit(jax.vmap(lambda d: mjx.step(m, d))).lower(data).compile()
-  cost = one.cost_analysis()
-  cost = cost[0] if isinstance(cost, (list, tuple)) else cost
+  _, flops, nbytes = compiled_cost(jax.jit(jax.vmap(lambda d: mjx.step(m, d))), data)
 
   def many(d):
     return jax.lax.scan(lambda d, _: (jax.vmap(lambda x: mjx.step(m, x))(d), None), d, None,
@@ -81,8 +82,8 @@ def measure(name, setup, params, pose, batch, substeps, overrides, flags, no_act
     jax.block_until_ready(run(data))
     times.append(time.perf_counter() - t0)
   seconds = min(times) / substeps / batch
-  print(f"  {name:34s} nv={model.nv:3d} {seconds * 1e6:9.3f} us {cost.get('flops', 0) / batch / 1e3:9.0f}"
-        f" {cost.get('bytes accessed', 0) / batch / 1e3:9.0f}", flush=True)
+  print(f"  {name:34s} nv={model.nv:3d} {seconds * 1e6:9.3f} us {flops / batch / 1e3:9.0f}"
+        f" {nbytes / batch / 1e3:9.0f}", flush=True)
 
 
 def main(argv=None):

@@ -6,7 +6,6 @@ and ``summary.csv`` is what the tables summarise to.
 """
 
 import dataclasses
-import json
 import os
 import warnings
 
@@ -15,7 +14,7 @@ import pandas as pd
 
 from swarmjax.codes import State
 from swarmjax.summary import summarize
-from swarmjax.sweep import SweepConfig, read_metadata
+from swarmjax.sweep import SweepConfig, read_csv_metadata, read_metadata, stored_config
 
 TRIAL_KEYS = ["p_expl_chain", "p_chain_expl", "seed"]
 
@@ -37,16 +36,14 @@ class Report:
 def check_sweep(out_dir: str) -> Report:
   """Reads every table of ``out_dir`` and returns a ``Report``."""
   report = Report()
-  manifest = os.path.join(out_dir, "sweep.json")
-  if not os.path.exists(manifest):
+  stored = stored_config(out_dir)
+  if stored is None:
     report.problems.append(f"no sweep.json in {out_dir!r}")
     return report
-  with open(manifest) as f:
-    stored = json.load(f)["config"]
   config = SweepConfig.from_json(stored)
   if os.path.isdir(os.path.join(out_dir, ".chunks")):
     report.problems.append("a setup is still in progress (.chunks/ exists): resume the sweep")
-  expected = config.trials().sort_values(TRIAL_KEYS).reset_index(drop=True)
+  expected = config.trials()
   specs = {spec.setup_id: spec for spec in config.setups()}
   tables = sorted(p[:-len(".parquet")] for p in os.listdir(out_dir) if p.endswith(".parquet"))
   for extra in sorted(set(tables) - set(specs)):
@@ -78,8 +75,8 @@ def _check_table(frame: pd.DataFrame, spec, config: SweepConfig, expected: pd.Da
   duplicated = int(frame.duplicated(TRIAL_KEYS).sum())
   if duplicated:
     problems.append(f"{duplicated} trial(s) appear more than once")
-  have = frame[TRIAL_KEYS].drop_duplicates().sort_values(TRIAL_KEYS).reset_index(drop=True)
-  merged = expected.merge(have, on=TRIAL_KEYS, how="outer", indicator=True)
+  merged = expected.merge(frame[TRIAL_KEYS].drop_duplicates(), on=TRIAL_KEYS, how="outer",
+                          indicator=True)
   missing = int((merged["_merge"] == "left_only").sum())
   extra = int((merged["_merge"] == "right_only").sum())
   if missing:
@@ -116,9 +113,7 @@ def _check_summary(out_dir: str, stored: dict, frames: list):
   path = os.path.join(out_dir, "summary.csv")
   if not os.path.exists(path):
     return ["summary.csv missing"]
-  with open(path) as f:
-    first = f.readline()
-  if not first.startswith("# swarmjax ") or json.loads(first[len("# swarmjax "):])["config"] != stored:
+  if read_csv_metadata(path).get("config") != stored:
     return ["summary.csv holds another config than sweep.json"]
   if not frames:
     return []

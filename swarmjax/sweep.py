@@ -192,20 +192,27 @@ def _clock(seconds: float) -> str:
 
 def check_out_dir(out_dir: str, config: SweepConfig, overwrite: bool) -> None:
   """Refuses a folder that holds another config (unless overwrite) or cannot be written."""
-  manifest = os.path.join(out_dir, "sweep.json")
   if os.path.exists(out_dir) and not os.path.isdir(out_dir):
     raise ValueError(f"--out {out_dir!r} exists and is not a folder")
   parent = out_dir if os.path.isdir(out_dir) else _existing_parent(out_dir)
   if not os.path.isdir(parent) or not os.access(parent, os.W_OK | os.X_OK):
     raise ValueError(f"cannot write to {out_dir!r} ({parent!r} is not writable)")
-  if os.path.exists(manifest) and not overwrite:
-    with open(manifest) as f:
-      stored = json.load(f)["config"]
+  stored = stored_config(out_dir)
+  if stored is not None and not overwrite:
     if stored != config.to_json():
       changed = sorted(k for k in set(stored) | set(config.to_json())
                        if stored.get(k) != config.to_json().get(k))
       raise ValueError(f"{out_dir!r} holds a sweep with another config (differs in: "
                        f"{', '.join(changed)}); use another --out, or --overwrite to replace it")
+
+
+def stored_config(out_dir: str) -> Optional[dict]:
+  """The config (as JSON) recorded in ``out_dir/sweep.json``, or None when there is none."""
+  manifest = os.path.join(out_dir, "sweep.json")
+  if not os.path.exists(manifest):
+    return None
+  with open(manifest) as f:
+    return json.load(f)["config"]
 
 
 def _existing_parent(path: str) -> str:
@@ -245,6 +252,14 @@ def write_csv(frame: pd.DataFrame, path: str, meta: dict) -> None:
     f.write(f"# swarmjax {json.dumps(meta)}\n")
     frame.to_csv(f, index=False)
   os.replace(tmp, path)
+
+
+def read_csv_metadata(path: str) -> dict:
+  """The metadata ``write_csv`` put in the first line of ``path`` (``{}`` if it has none)."""
+  with open(path) as f:
+    first = f.readline()
+  prefix = "# swarmjax "
+  return json.loads(first[len(prefix):]) if first.startswith(prefix) else {}
 
 
 def read_trials(out_dir: str) -> pd.DataFrame:
