@@ -11,7 +11,6 @@ import datetime
 import json
 import os
 import platform
-import subprocess
 import sys
 import time
 
@@ -23,17 +22,7 @@ import numpy as np  # noqa: E402
 
 import swarmjax as sj  # noqa: E402
 from swarmjax import config  # noqa: E402
-
-
-def git_commit() -> str:
-  """HEAD of the checkout, or $SWARMJAX_GIT_COMMIT where the tree travelled without .git."""
-  if os.environ.get("SWARMJAX_GIT_COMMIT"):
-    return os.environ["SWARMJAX_GIT_COMMIT"]
-  try:
-    return subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
-                          cwd=os.path.dirname(__file__), check=True).stdout.strip()
-  except (OSError, subprocess.CalledProcessError):
-    return "unknown"
+from swarmjax.sweep import git_commit  # noqa: E402
 
 
 def prey_distance_m(label_cm, params):

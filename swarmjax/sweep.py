@@ -14,6 +14,7 @@ import json
 import math
 import os
 import shutil
+import subprocess
 import sys
 import time
 from typing import Optional
@@ -222,6 +223,18 @@ def _existing_parent(path: str) -> str:
   return path
 
 
+def git_commit() -> str:
+  """HEAD of the checkout, or $SWARMJAX_GIT_COMMIT where the tree travelled without .git."""
+  if os.environ.get("SWARMJAX_GIT_COMMIT"):
+    return os.environ["SWARMJAX_GIT_COMMIT"]
+  try:
+    return subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
+                          cwd=os.path.dirname(os.path.abspath(__file__)),
+                          check=True).stdout.strip()
+  except (OSError, subprocess.CalledProcessError):
+    return "unknown"
+
+
 def metadata(config: SweepConfig, **extra) -> dict:
   from swarmjax import __version__
   return {"swarmjax_version": __version__, "config": config.to_json(),
@@ -401,6 +414,7 @@ def _run_setup(spec, config, trials, out_dir, chunk, devices, shard, replicate, 
   else:
     bar.total += sum(min(size, len(trials) - k * size) for k in todo)
   timing = {"chunk": size, "compile_s": 0.0, "run_s": 0.0}
+  commit = git_commit()
   if todo:
     mjx_model, fn = compiled_batch(setup, config.params, config.physics, int(config.steps))
     mjx_model = jax.device_put(mjx_model, replicate)
@@ -427,11 +441,16 @@ def _run_setup(spec, config, trials, out_dir, chunk, devices, shard, replicate, 
       seconds = deadline.last_run = time.perf_counter() - t0
       timing["run_s"] += seconds
       frame = _frame(spec, config, rows, outcome)
-      write_parquet(frame, paths[k], metadata(config, setup_id=spec.setup_id, chunk=k,
-                                              compile_s=timing["compile_s"], run_s=seconds))
+      write_parquet(frame, paths[k], metadata(
+          config, setup_id=spec.setup_id, chunk=k, compile_s=timing["compile_s"], run_s=seconds,
+          devices=[f"{n_dev} x {devices[0].device_kind}"], commits=[commit]))
       bar.update(spec.setup_id, len(rows), seconds)
   _merge_if_complete(spec, config, out_dir)
   return timing
+
+
+def _union(lists) -> list:
+  return sorted({x for items in lists for x in items})
 
 
 def _merge_if_complete(spec, config, out_dir) -> bool:
@@ -453,7 +472,9 @@ def _merge_if_complete(spec, config, out_dir) -> bool:
   merged = pd.concat([pd.read_parquet(p) for p in paths], ignore_index=True)
   write_parquet(merged, final, metadata(
       config, setup_id=spec.setup_id, chunk=size,
-      compile_s=max(m["compile_s"] for m in metas), run_s=sum(m["run_s"] for m in metas)))
+      compile_s=max(m["compile_s"] for m in metas), run_s=sum(m["run_s"] for m in metas),
+      devices=_union(m.get("devices", []) for m in metas),
+      commits=_union(m.get("commits", []) for m in metas)))
   _remove_chunks(chunk_dir)
   return True
 

@@ -10,6 +10,7 @@ import sys
 import time
 import warnings
 
+import jax
 import numpy as np
 import pandas as pd
 import pytest
@@ -67,6 +68,8 @@ def test_smoke_preset_end_to_end(tmp_path):
   meta = read_metadata(os.path.join(out, "goal_search-moving-d180.parquet"))
   assert meta["seeds"] == [0, 1, 2, 3] and meta["config"]["steps"] == 300
   assert "swarmjax_version" in meta and meta["compile_s"] > 0
+  assert meta["devices"] == [f"1 x {jax.devices()[0].device_kind}"]
+  assert len(meta["commits"]) == 1
   chain = pd.read_parquet(os.path.join(out, "chain_formation-moving-n5.parquet"))
   assert chain["prey_distance_cm"].isna().all()
   with open(os.path.join(out, "summary.csv")) as f:
