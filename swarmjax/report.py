@@ -1,12 +1,14 @@
 """Figures of a sweep folder, from its tables alone: per setup and metric, heatmaps of the mean
 and standard deviation over seeds on the probability grid (log axes), an overview figure per
-experiment, and a markdown index (report.md)."""
+experiment, goal search against the prey distance, a table of each setup's best pair, and a
+markdown index (report.md)."""
 
 import os
 
 import numpy as np
 import pandas as pd
 
+from swarmjax.summary import summarize
 from swarmjax.sweep import read_trials
 
 METRICS = {
@@ -15,6 +17,10 @@ METRICS = {
     "goal_search": [("success", "success rate"), ("completion_time_s", "completion time (s)")],
 }
 RATE_RANGES = ((0.0, 1.0), (0.0, 0.5))  # colour ranges of a rate's mean and sd
+# What makes a pair best, per experiment: sort keys of summary.csv columns, best first.
+BEST_BY = {"chain_formation": (("max_distance_m_mean", False), ("n_chains_mean", False)),
+           "goal_search": (("success_rate", False), ("completion_time_s_mean", True))}
+STRATEGIES = ("static", "aligning", "moving")
 
 
 def grid_stats(trials: pd.DataFrame, metric: str):
@@ -114,11 +120,79 @@ def overview_figure(trials, experiment, metric, label, path):
   plt.close(fig)
 
 
+def best_pairs(summary: pd.DataFrame, experiment: str) -> pd.DataFrame:
+  """One row per setup of ``experiment``: its best pair by ``BEST_BY`` (summary.csv rows)."""
+  sub = summary[summary["experiment"] == experiment]
+  keys, ascending = zip(*BEST_BY[experiment])
+  ranked = sub.sort_values(list(keys), ascending=list(ascending), kind="stable")
+  return ranked.groupby("setup_id", sort=True).head(1).sort_values("setup_id")
+
+
+def best_pairs_markdown(summary: pd.DataFrame, experiment: str) -> list:
+  """Markdown table lines of ``best_pairs``."""
+  rows = best_pairs(summary, experiment)
+  if experiment == "chain_formation":
+    lines = ["| setup | P expl->chain | P chain->expl | max distance (m) | chains |",
+             "| --- | ---: | ---: | ---: | ---: |"]
+    for r in rows.itertuples():
+      lines.append(f"| {r.setup_id} | {r.p_expl_chain:g} | {r.p_chain_expl:g} | "
+                   f"{r.max_distance_m_mean:.2f} +- {r.max_distance_m_sd:.2f} | "
+                   f"{r.n_chains_mean:.2f} +- {r.n_chains_sd:.2f} |")
+  else:
+    lines = ["| setup | P expl->chain | P chain->expl | success (95% interval) | "
+             "completion time (s) |", "| --- | ---: | ---: | ---: | ---: |"]
+    for r in rows.itertuples():
+      lines.append(f"| {r.setup_id} | {r.p_expl_chain:g} | {r.p_chain_expl:g} | "
+                   f"{r.success_rate:.2f} ({r.success_low95:.2f}-{r.success_high95:.2f}) | "
+                   f"{r.completion_time_s_mean:.0f} +- {r.completion_time_s_sd:.0f} |")
+  return lines
+
+
+def distance_figure(summary: pd.DataFrame, path: str) -> None:
+  """Goal search against the prey distance, one line per strategy: success rate (95% interval)
+  and mean completion time, at the strategy's one best pair over all distances (solid) and at
+  each distance's best pair (dashed; optimistic, being a maximum over the grid)."""
+  import matplotlib.pyplot as plt
+  sub = summary[summary["experiment"] == "goal_search"]
+  fig, axes = plt.subplots(1, 2, figsize=(10, 3.8))
+  for colour, strategy in zip(("tab:blue", "tab:orange", "tab:green"), STRATEGIES):
+    rows = sub[sub["strategy"] == strategy]
+    if rows.empty:
+      continue
+    overall = rows.groupby(["p_expl_chain", "p_chain_expl"])["success_rate"].mean().idxmax()
+    fixed = rows[(rows["p_expl_chain"] == overall[0]) & (rows["p_chain_expl"] == overall[1])]
+    fixed = fixed.sort_values("prey_distance_cm")
+    each = best_pairs(rows, "goal_search").sort_values("prey_distance_cm")
+    x = fixed["prey_distance_cm"].to_numpy(float)
+    error = [fixed["success_rate"] - fixed["success_low95"],
+             fixed["success_high95"] - fixed["success_rate"]]
+    label = f"{strategy} (P e->c {overall[0]:g}, P c->e {overall[1]:g})"
+    axes[0].errorbar(x, fixed["success_rate"], yerr=error, color=colour, marker="o",
+                     capsize=3, label=label)
+    axes[0].plot(each["prey_distance_cm"], each["success_rate"], color=colour, ls="--", lw=1)
+    axes[1].plot(x, fixed["completion_time_s_mean"], color=colour, marker="o", label=label)
+    axes[1].plot(each["prey_distance_cm"], each["completion_time_s_mean"], color=colour,
+                 ls="--", lw=1)
+  axes[0].set_ylim(-0.02, 1.02)
+  axes[0].set_ylabel("success rate")
+  axes[1].set_ylabel("mean completion time (s; trial length = never)")
+  for ax in axes:
+    ax.set_xlabel("prey distance label (cm)")
+    ax.grid(alpha=0.3)
+  axes[0].legend(fontsize=7)
+  fig.suptitle("goal search, 10 robots: solid at each strategy's best pair over all distances, "
+               "dashed at each distance's best pair", fontsize=9)
+  fig.tight_layout()
+  fig.savefig(path, dpi=100)
+  plt.close(fig)
+
+
 def write_report(out_dir: str) -> str:
   """Writes figures/ and report.md into a sweep folder; returns the index's path."""
   import matplotlib
   matplotlib.use("Agg")
   trials = read_trials(out_dir)
+  summary = summarize(trials)
   fig_dir = os.path.join(out_dir, "figures")
   os.makedirs(fig_dir, exist_ok=True)
   lines = ["# swarmjax sweep report", "",
@@ -134,6 +208,12 @@ def write_report(out_dir: str) -> str:
       name = f"overview-{experiment}-{metric}.png"
       overview_figure(sub, experiment, metric, label, os.path.join(fig_dir, name))
       lines.append(f"![{experiment} {metric}](figures/{name})")
+    if experiment == "goal_search":
+      distance_figure(summary, os.path.join(fig_dir, "goal_search-distance.png"))
+      lines.append("![goal search against the prey distance](figures/goal_search-distance.png)")
+    lines += ["", "Best pair of each setup (by "
+              f"{', then '.join(k for k, _ in BEST_BY[experiment])}; mean +- sd over seeds):", ""]
+    lines += best_pairs_markdown(summary, experiment)
     lines.append("")
     for setup_id in sorted(sub["setup_id"].unique()):
       lines.append(f"### {setup_id}")

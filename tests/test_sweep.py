@@ -82,6 +82,18 @@ def test_smoke_preset_end_to_end(tmp_path):
   with open(os.path.join(out, "report.md")) as f:
     index = f.read()
   assert all(name in index for name in figures)
+  assert "goal_search-distance.png" in figures and "| goal_search-moving-d180 |" in index
+
+
+def test_best_pairs_ranks_by_success_then_completion_time():
+  from swarmjax.report import best_pairs
+  rows = [("a", 0.01, 0.1, 0.5, 400.0), ("a", 0.1, 0.1, 0.9, 300.0), ("a", 1.0, 0.1, 0.9, 200.0),
+          ("b", 0.01, 0.1, 0.2, 900.0), ("b", 0.1, 0.1, 0.0, 1000.0)]
+  summary = pd.DataFrame(rows, columns=["setup_id", "p_expl_chain", "p_chain_expl",
+                                        "success_rate", "completion_time_s_mean"])
+  best = best_pairs(summary.assign(experiment="goal_search"), "goal_search")
+  assert best["setup_id"].tolist() == ["a", "b"]
+  assert best["p_expl_chain"].tolist() == [1.0, 0.01]
 
 
 def test_sigkill_then_resume_gives_the_uninterrupted_tables(tmp_path, reference, cache):
