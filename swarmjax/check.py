@@ -21,12 +21,17 @@ TRIAL_KEYS = ["p_expl_chain", "p_chain_expl", "seed"]
 
 @dataclasses.dataclass
 class Report:
-  """What ``check_sweep`` found: problems (empty when the folder is sound) and counts."""
+  """What ``check_sweep`` found: problems (empty when the folder is sound), counts, and where and
+  how long the tables ran (from their metadata: devices and git commits seen, seconds summed)."""
 
   problems: list = dataclasses.field(default_factory=list)
   n_setups: int = 0
   n_trials: int = 0
   n_nan: int = 0
+  devices: set = dataclasses.field(default_factory=set)
+  commits: set = dataclasses.field(default_factory=set)
+  compile_s: float = 0.0
+  run_s: float = 0.0
 
   @property
   def ok(self) -> bool:
@@ -59,6 +64,10 @@ def check_sweep(out_dir: str) -> Report:
       report.problems.append(f"{setup_id}: its metadata holds another config than sweep.json")
     if meta.get("setup_id") != setup_id:
       report.problems.append(f"{setup_id}: metadata names setup {meta.get('setup_id')!r}")
+    report.devices.update(meta.get("devices", ["unrecorded"]))
+    report.commits.update(meta.get("commits", ["unrecorded"]))
+    report.compile_s += meta.get("compile_s", 0.0)
+    report.run_s += meta.get("run_s", 0.0)
     frame = pd.read_parquet(path)
     report.problems += [f"{setup_id}: {p}" for p in _check_table(frame, spec, config, expected)]
     report.n_setups += 1

@@ -230,6 +230,10 @@ def check(out_dir: str) -> int:
   verdict = "ok" if found.ok else f"{len(found.problems)} problem(s)"
   print(f"{verdict}: {found.n_trials:,} trials in {found.n_setups} setup tables, "
         f"{found.n_nan} with NaN ({out_dir})")
+  if found.n_setups:
+    print(f"ran on {', '.join(sorted(found.devices))}; commits {', '.join(sorted(found.commits))}; "
+          f"compile {found.compile_s:.0f} s + run {found.run_s:.0f} s "
+          f"({found.n_trials / max(found.run_s, 1e-9):.1f} trials/s while running)")
   return 0 if found.ok else 1
 
 

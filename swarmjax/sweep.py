@@ -349,6 +349,8 @@ def run_sweep(config: SweepConfig, out_dir: str, overwrite: bool = False,
   for spec in specs:
     final = os.path.join(out_dir, f"{spec.setup_id}.parquet")
     if os.path.exists(final):
+      # Chunks beside a finished table are stale (a copy unpacked over an older one, say).
+      _remove_chunks(os.path.join(out_dir, ".chunks", spec.setup_id))
       bar.skip(len(trials) if share else 0)
       continue
     timings[spec.setup_id] = _run_setup(spec, config, trials, out_dir, chunk, devices, shard,

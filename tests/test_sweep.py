@@ -129,6 +129,10 @@ def test_time_limit_stops_between_chunks_and_the_rerun_completes(tmp_path, refer
   run_sweep(tiny_config(), out, chunk=8, progress=False, report=False, time_limit=1e6)
   table = pd.read_parquet(os.path.join(out, "chain_formation-moving-n3.parquet"))
   pd.testing.assert_frame_equal(table, reference)
+  os.makedirs(chunk_dir)  # stale chunks beside the finished table, as an older copy leaves them
+  open(os.path.join(chunk_dir, "00000.parquet"), "w").close()
+  run_sweep(tiny_config(), out, chunk=8, progress=False, report=False, time_limit=1e6)
+  assert not os.path.exists(os.path.join(out, ".chunks"))
 
 
 def test_other_config_into_the_same_folder_is_refused(tmp_path):
