@@ -32,6 +32,7 @@ def test_committed_smoke_results_pass():
   found = check_sweep(SMOKE)
   assert found.ok, found.problems
   assert (found.n_setups, found.n_trials) == (2, 72)
+  assert found.devices == {"1 x cpu"} and len(found.commits) == 1 and found.run_s > 0
 
 
 def test_missing_trial(sweep_copy):
