@@ -102,7 +102,8 @@ def overview_figure(trials, experiment, metric, label, path):
   if metric == "success":
     vmin, vmax = RATE_RANGES[0]
   fig, axes = plt.subplots(len(strategies), len(columns), squeeze=False,
-                           figsize=(3.3 * len(columns) + 0.8, 3.0 * len(strategies)))
+                           figsize=(3.3 * len(columns) + 0.8, 3.0 * len(strategies)),
+                           layout="constrained")
   mesh = None
   for i, s in enumerate(strategies):
     for j, c in enumerate(columns):
@@ -174,6 +175,7 @@ def distance_figure(summary: pd.DataFrame, path: str) -> None:
     axes[1].plot(each["prey_distance_cm"], each["completion_time_s_mean"], color=colour,
                  ls="--", lw=1)
   axes[0].set_ylim(-0.02, 1.02)
+  axes[1].set_ylim(bottom=0)
   axes[0].set_ylabel("success rate")
   axes[1].set_ylabel("mean completion time (s; trial length = never)")
   for ax in axes:
