@@ -1,8 +1,10 @@
 """Checks a finished sweep folder against the config recorded in it: every setup table holds
 each trial of that config exactly once, the values lie in their ranges, NaN trials are counted,
-and ``summary.csv`` is what the tables summarise to.
+and ``summary.csv`` is what the tables summarise to. With ``partial``, a sweep in progress is
+checked as far as it has run: missing tables, ``.chunks/`` and a missing summary are counted,
+not problems.
 
-    swarmjax check results/sweep
+    swarmjax check results/sweep [--partial]
 """
 
 import dataclasses
@@ -28,6 +30,7 @@ class Report:
   n_setups: int = 0
   n_trials: int = 0
   n_nan: int = 0
+  n_missing: int = 0
   devices: set = dataclasses.field(default_factory=set)
   commits: set = dataclasses.field(default_factory=set)
   compile_s: float = 0.0
@@ -38,15 +41,15 @@ class Report:
     return not self.problems
 
 
-def check_sweep(out_dir: str) -> Report:
-  """Reads every table of ``out_dir`` and returns a ``Report``."""
+def check_sweep(out_dir: str, partial: bool = False) -> Report:
+  """Reads every table of ``out_dir`` and returns a ``Report`` (``partial``: see the module)."""
   report = Report()
   stored = stored_config(out_dir)
   if stored is None:
     report.problems.append(f"no sweep.json in {out_dir!r}")
     return report
   config = SweepConfig.from_json(stored)
-  if os.path.isdir(os.path.join(out_dir, ".chunks")):
+  if os.path.isdir(os.path.join(out_dir, ".chunks")) and not partial:
     report.problems.append("a setup is still in progress (.chunks/ exists): resume the sweep")
   expected = config.trials()
   specs = {spec.setup_id: spec for spec in config.setups()}
@@ -57,7 +60,9 @@ def check_sweep(out_dir: str) -> Report:
   for setup_id, spec in specs.items():
     path = os.path.join(out_dir, f"{setup_id}.parquet")
     if not os.path.exists(path):
-      report.problems.append(f"{setup_id}: table missing")
+      report.n_missing += 1
+      if not partial:
+        report.problems.append(f"{setup_id}: table missing")
       continue
     meta = read_metadata(path)
     if meta.get("config") != stored:
@@ -74,7 +79,8 @@ def check_sweep(out_dir: str) -> Report:
     report.n_trials += len(frame)
     report.n_nan += int(frame["nan"].sum())
     frames.append(frame)
-  report.problems += _check_summary(out_dir, stored, frames)
+  if not (partial and report.n_missing):
+    report.problems += _check_summary(out_dir, stored, frames)
   return report
 
 

@@ -137,6 +137,8 @@ def build_parser() -> argparse.ArgumentParser:
   check = sub.add_parser("check", help="verify a finished sweep folder: every trial of its "
                          "recorded config exactly once, values in range, summary.csv consistent")
   check.add_argument("dir", help="sweep output folder")
+  check.add_argument("--partial", action="store_true",
+                     help="a sweep in progress: check the tables there are, count the missing")
 
   snap = sub.add_parser("snapshot", help="top-down pictures of one trial (PNG)",
                         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
@@ -210,7 +212,7 @@ def main(argv=None) -> int:
         raise ValueError(f"{args.dir!r} is not a folder")
       print(write_report(args.dir))
     elif args.command == "check":
-      return check(args.dir)
+      return check(args.dir, args.partial)
     elif args.command == "snapshot":
       snapshot(args)
   except ValueError as error:
@@ -219,17 +221,19 @@ def main(argv=None) -> int:
   return 0
 
 
-def check(out_dir: str) -> int:
+def check(out_dir: str, partial: bool = False) -> int:
   """Prints what ``swarmjax.check.check_sweep`` found; 0 when sound, 1 otherwise."""
   from swarmjax.check import check_sweep
   if not os.path.isdir(out_dir):
     raise ValueError(f"{out_dir!r} is not a folder")
-  found = check_sweep(out_dir)
+  found = check_sweep(out_dir, partial)
   for problem in found.problems:
     print(f"problem: {problem}")
   verdict = "ok" if found.ok else f"{len(found.problems)} problem(s)"
   print(f"{verdict}: {found.n_trials:,} trials in {found.n_setups} setup tables, "
         f"{found.n_nan} with NaN ({out_dir})")
+  if partial:
+    print(f"{found.n_missing} setup table(s) not run yet")
   if found.n_setups:
     print(f"ran on {', '.join(sorted(found.devices))}; commits {', '.join(sorted(found.commits))}; "
           f"compile {found.compile_s:.0f} s + run {found.run_s:.0f} s "

@@ -9,9 +9,10 @@ import pytest
 
 from swarmjax import cli
 from swarmjax.check import check_sweep
-from swarmjax.sweep import read_metadata, write_parquet
+from swarmjax.sweep import SweepConfig, read_metadata, write_parquet
 
 SMOKE = os.path.join(os.path.dirname(__file__), "..", "results", "smoke")
+FULL_GRID = os.path.join(os.path.dirname(__file__), "..", "results", "sweep")
 TABLE = "chain_formation-moving-n5.parquet"
 
 
@@ -33,6 +34,29 @@ def test_committed_smoke_results_pass():
   assert found.ok, found.problems
   assert (found.n_setups, found.n_trials) == (2, 72)
   assert found.devices == {"1 x cpu"} and len(found.commits) == 1 and found.run_s > 0
+
+
+def test_committed_full_grid_is_the_default_design_and_consistent_as_far_as_it_has_run():
+  """results/sweep is `swarmjax sweep` with no options, run on a GPU in slices (issue 5)."""
+  with open(os.path.join(FULL_GRID, "sweep.json")) as f:
+    assert json.load(f)["config"] == SweepConfig().to_json()
+  found = check_sweep(FULL_GRID, partial=True)
+  assert found.ok, found.problems
+  assert found.n_setups >= 8 and found.n_setups + found.n_missing == 24
+  assert found.n_trials == 10_000 * found.n_setups and found.n_nan == 0
+  assert all("NVIDIA H" in d for d in found.devices), found.devices  # H100 or H200
+  if found.n_missing == 0:
+    assert check_sweep(FULL_GRID).ok  # complete: .chunks gone, summary.csv consistent
+
+
+def test_partial_check_counts_what_has_not_run(sweep_copy):
+  os.remove(os.path.join(sweep_copy, "goal_search-moving-d180.parquet"))
+  os.remove(os.path.join(sweep_copy, "summary.csv"))
+  assert not check_sweep(sweep_copy).ok
+  found = check_sweep(sweep_copy, partial=True)
+  assert found.ok and (found.n_setups, found.n_missing) == (1, 1)
+  rewrite(sweep_copy, lambda f: f.iloc[1:])
+  assert not check_sweep(sweep_copy, partial=True).ok
 
 
 def test_missing_trial(sweep_copy):
