@@ -1,14 +1,43 @@
 #!/usr/bin/env bash
-# One device call of the full-grid sweep (issue 5): resumes results/sweep (which travels with the
-# working tree), stops cleanly between chunks before SECONDS (a KILL 60 s later is the backstop),
-# then packs the folder, chunks of setups in progress included, into $OUT/sweep.tgz, to be
-# unpacked at the repository root here.
-# Usage (on the device): bash benchmarks/device_sweep.sh <seconds> <git commit of the tree>
-source benchmarks/device_setup.sh || exit 1
-mkdir -p results/sweep
-LIMIT=${1:-480}
-export SWARMJAX_GIT_COMMIT=${2:-unknown}  # recorded in every chunk (the tree travels without .git)
-timeout -s KILL $((LIMIT + 60)) python3 -m swarmjax sweep --out results/sweep --time-limit "$LIMIT" 2>&1 \
-  | grep -v -i warp | tee "$OUT/sweep.log"
-tar czf "$OUT/sweep.tgz" results/sweep
-ls -la results/sweep results/sweep/.chunks/* 2>/dev/null | tee -a "$OUT/sweep.log"
+# One device call of the full-grid sweep (issue 5).
+#
+# The sweep runs in a process session of its own (setsid) in $LIVE, outside the working tree that
+# every call replaces, so it keeps the GPU busy between calls for as long as the machine stays
+# warm. Each call starts it unless it is running, waits up to WAIT seconds (or until it ends),
+# then packs the folder as it stands into $OUT/sweep.tgz. A fresh machine starts from the
+# results/sweep that travelled with the tree. Every file of a sweep is written whole (renamed) and
+# a resumed sweep drops stale chunks, so any snapshot resumes correctly.
+#
+# Usage (on the device): bash benchmarks/device_sweep.sh WAIT COMMIT   (COMMIT: git commit of
+#   the tree, recorded in every chunk, since the tree travels without .git)
+# Here, after each call: rm -rf results/sweep && tar xzf <files_at>/sweep.tgz
+# For a dry run elsewhere: SWARMJAX_SKIP_SETUP=1 SWARMJAX_LIVE=<dir> SWEEP_ARGS="--preset smoke"
+WAIT=${1:-540}
+LIVE=${SWARMJAX_LIVE:-/tmp/live}
+running() { [ -f "$LIVE/pid" ] && kill -0 "$(cat "$LIVE/pid")" 2>/dev/null; }
+
+if running; then
+  echo "sweep already running on this warm machine (pid $(cat "$LIVE/pid"))"
+else
+  if [ -z "$SWARMJAX_SKIP_SETUP" ]; then source benchmarks/device_setup.sh || exit 1; fi
+  export SWARMJAX_GIT_COMMIT=${2:-unknown} PYTHONPATH=${PYTHONPATH:+$PYTHONPATH:}$PWD
+  mkdir -p "$LIVE/results"
+  if [ ! -d "$LIVE/results/sweep" ] && [ -d results/sweep ]; then
+    cp -r results/sweep "$LIVE/results/"
+  fi
+  # shellcheck disable=SC2086  # SWEEP_ARGS is a list of options
+  (cd "$LIVE" && setsid python3 -m swarmjax sweep --out results/sweep $SWEEP_ARGS \
+     >>"$LIVE/sweep.log" 2>&1 </dev/null & echo $! >"$LIVE/pid")
+  echo "sweep started (pid $(cat "$LIVE/pid")), commit $SWARMJAX_GIT_COMMIT"
+fi
+
+start=$(date +%s)
+sleep 1
+while running && [ $(($(date +%s) - start)) -lt "$WAIT" ]; do sleep 5; done
+running && echo "still running after ${WAIT} s" || echo "sweep process ended"
+tar czf "$OUT/sweep.tgz" --ignore-failed-read --warning=no-file-removed --warning=no-file-changed \
+  --exclude='*.tmp-*' -C "$LIVE" results/sweep
+grep -v -i warp "$LIVE/sweep.log" >"$OUT/sweep.log"
+tail -n 25 "$OUT/sweep.log"
+ls "$LIVE/results/sweep" "$LIVE"/results/sweep/.chunks/* 2>/dev/null | tr '\n' ' '
+echo
