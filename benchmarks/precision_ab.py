@@ -5,6 +5,7 @@ Hessian J^T D J) are traced with JAX's DEFAULT precision, which on H100/H200 let
 TF32 tensor cores (10-bit mantissa) for float32. This script compares, for one setup:
   1. trajectories: the same trials for a short horizon under DEFAULT and 'highest' (float32) on
      the GPU, each against this machine's CPU (float32 throughout): max pose difference per step;
+     and whether the GPU gives the same bits when it runs a batch twice (every run below);
   2. outcomes at the full horizon: success rate and max distance over many seeds, both
      precisions (common random numbers: same seeds and pairs), with Wilson intervals, and the
      cost per trial-step of those runs.
@@ -33,16 +34,20 @@ PRECISIONS = ("default", "highest")
 
 
 def run(setup, seeds, p_ec, p_ce, steps, precision, device, record):
-  """(outcome, trace, seconds of the second call) of one batch on ``device``."""
+  """(outcome, trace, seconds of the second call, whether both calls gave the same bits) of one
+  batch on ``device``."""
   mjx_model, fn = compiled_batch(setup, config.Params(), config.Physics(), steps, record)
   args = [jax.device_put(jnp.asarray(x), device) for x in (seeds, p_ec, p_ce)]
   model = jax.device_put(mjx_model, device)
   with jax.default_matmul_precision(precision):
     compiled = fn.lower(model, *args).compile()
-  jax.block_until_ready(compiled(model, *args))
+  first = jax.block_until_ready(compiled(model, *args))
   t0 = time.perf_counter()
   outcome, trace = jax.block_until_ready(compiled(model, *args))
-  return outcome, trace, time.perf_counter() - t0
+  seconds = time.perf_counter() - t0
+  repeat = all(np.array_equal(a, b) for a, b in zip(jax.tree_util.tree_leaves(first),
+                                                   jax.tree_util.tree_leaves((outcome, trace))))
+  return outcome, trace, seconds, repeat
 
 
 def main():
@@ -68,17 +73,18 @@ def main():
   seeds = np.arange(args.short_trials, dtype=np.int32)
   p_ec = np.full(seeds.shape, 0.01, np.float32)
   p_ce = np.full(seeds.shape, 0.001, np.float32)
-  _, ref, _ = run(setup, seeds, p_ec, p_ce, args.short_steps, "highest", cpu, True)
+  _, ref, _, _ = run(setup, seeds, p_ec, p_ce, args.short_steps, "highest", cpu, True)
   ref_pose = np.asarray(ref.pose)
   short = {}
   for precision in PRECISIONS:
-    _, trace, _ = run(setup, seeds, p_ec, p_ce, args.short_steps, precision, gpu, True)
+    _, trace, _, repeat = run(setup, seeds, p_ec, p_ce, args.short_steps, precision, gpu, True)
     diff = np.abs(np.asarray(trace.pose) - ref_pose)[..., :2].max(axis=(0, 2, 3))  # (T,)
     short[precision] = {"max_pos_diff_vs_cpu_m": {str(t): float(diff[t]) for t in
-                                                  (1, 10, args.short_steps - 1)}}
+                                                  (1, 10, args.short_steps - 1)},
+                        "same_bits_when_run_twice": repeat}
     print(f"{precision:8s} vs CPU, max position difference at steps 1/10/{args.short_steps - 1}: "
-          + " / ".join(f"{diff[t]:.2e}" for t in (1, 10, args.short_steps - 1)) + " m",
-          flush=True)
+          + " / ".join(f"{diff[t]:.2e}" for t in (1, 10, args.short_steps - 1))
+          + f" m; same bits when run twice: {repeat}", flush=True)
   result["short"] = short
 
   pairs = [tuple(float(v) for v in p.split(":")) for p in args.pairs.split(",")]
@@ -87,7 +93,9 @@ def main():
   p_ce = np.repeat([p[1] for p in pairs], args.long_seeds).astype(np.float32)
   long = {}
   for precision in PRECISIONS:
-    outcome, _, seconds = run(setup, seeds, p_ec, p_ce, args.long_steps, precision, gpu, False)
+    outcome, _, seconds, repeat = run(setup, seeds, p_ec, p_ce, args.long_steps, precision, gpu,
+                                      False)
+    long[precision + "_same_bits_when_run_twice"] = repeat
     success = np.asarray(outcome.success).reshape(len(pairs), -1)
     distance = np.asarray(outcome.max_distance).reshape(len(pairs), -1)
     low, high = wilson_interval(success.sum(1), success.shape[1])
