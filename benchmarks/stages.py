@@ -97,14 +97,11 @@ def main(argv=None):
     data, gap = world.physics_step(m, data, wheels, params, physics)
     return data, new, reached, gap
 
-  def substep(m, data):
-    return mjx.step(m, data)
-
   wheels = jnp.ones((args.batch, args.robots, 2)) * 0.5
   stages = {
       "camera only": (jax.vmap(cam), (pose, ctrl)),
       "camera + control": (jax.vmap(ctl), (pose, ctrl, keys, p_ec, p_ce)),
-      "one MJX substep": (jax.vmap(substep, in_axes=(None, 0)), (mjx_model, data)),
+      "one MJX substep": (jax.vmap(mjx.step, in_axes=(None, 0)), (mjx_model, data)),
       f"physics ({physics.substeps} substeps)": (jax.vmap(phys, in_axes=(None, 0, 0)),
                                                 (mjx_model, data, wheels)),
       "whole step": (jax.vmap(whole, in_axes=(None, 0, 0, 0, 0, 0)),

@@ -347,10 +347,7 @@ def run_sweep(config: SweepConfig, out_dir: str, overwrite: bool = False,
            f"{who}on {len(devices)} {devices[0].platform} device(s) -> {out_dir}")
   timings = {}
   for spec in specs:
-    final = os.path.join(out_dir, f"{spec.setup_id}.parquet")
-    if os.path.exists(final):
-      # Chunks beside a finished table are stale (a copy unpacked over an older one, say).
-      _remove_chunks(os.path.join(out_dir, ".chunks", spec.setup_id))
+    if _merge_if_complete(spec, config, out_dir):
       bar.skip(len(trials) if share else 0)
       continue
     timings[spec.setup_id] = _run_setup(spec, config, trials, out_dir, chunk, devices, shard,
@@ -416,8 +413,8 @@ def _run_setup(spec, config, trials, out_dir, chunk, devices, shard, replicate, 
   else:
     bar.total += sum(min(size, len(trials) - k * size) for k in todo)
   timing = {"chunk": size, "compile_s": 0.0, "run_s": 0.0}
-  commit = git_commit()
   if todo:
+    commit = git_commit()
     mjx_model, fn = compiled_batch(setup, config.params, config.physics, int(config.steps))
     mjx_model = jax.device_put(mjx_model, replicate)
     compiled = None
@@ -460,7 +457,9 @@ def _merge_if_complete(spec, config, out_dir) -> bool:
   final = os.path.join(out_dir, f"{spec.setup_id}.parquet")
   chunk_dir = os.path.join(out_dir, ".chunks", spec.setup_id)
   if os.path.exists(final):
-    _remove_chunks(chunk_dir)  # left behind if a run stopped between merging and cleaning up
+    # Chunks beside a finished table are stale: left by a run stopped between merging and
+    # cleaning up, or by a copy of the folder unpacked over an older one.
+    _remove_chunks(chunk_dir)
     return True
   plan = os.path.join(chunk_dir, "plan.json")
   if not os.path.exists(plan):
