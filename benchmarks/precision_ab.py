@@ -1,8 +1,8 @@
 """Does the GPU compute MJX's matrix products in TF32, and does it matter?
 
 The rollout's dot products (MJX's mass-matrix products, contact Jacobians, the Newton solver's
-Hessian J^T D J) are traced with JAX's DEFAULT precision, which on H100/H200 lets XLA use
-TF32 tensor cores (10-bit mantissa) for float32. This script compares, for one setup:
+Hessian J^T D J) are traced at ``Physics.matmul_precision``; JAX's DEFAULT precision lets XLA
+use TF32 tensor cores (10-bit mantissa) for float32 on H100/H200. This script compares, for one setup:
   1. trajectories: the same trials for a short horizon under DEFAULT and 'highest' (float32) on
      the GPU, each against this machine's CPU (float32 throughout): max pose difference per step;
      and whether the GPU gives the same bits when it runs a batch twice (every run below);
@@ -36,11 +36,11 @@ PRECISIONS = ("default", "highest")
 def run(setup, seeds, p_ec, p_ce, steps, precision, device, record):
   """(outcome, trace, seconds of the second call, whether both calls gave the same bits) of one
   batch on ``device``."""
-  mjx_model, fn = compiled_batch(setup, config.Params(), config.Physics(), steps, record)
+  physics = config.Physics(matmul_precision=precision)
+  mjx_model, fn = compiled_batch(setup, config.Params(), physics, steps, record)
   args = [jax.device_put(jnp.asarray(x), device) for x in (seeds, p_ec, p_ce)]
   model = jax.device_put(mjx_model, device)
-  with jax.default_matmul_precision(precision):
-    compiled = fn.lower(model, *args).compile()
+  compiled = fn.lower(model, *args).compile()
   first = jax.block_until_ready(compiled(model, *args))
   t0 = time.perf_counter()
   outcome, trace = jax.block_until_ready(compiled(model, *args))

@@ -86,6 +86,9 @@ class Params:
     return label_cm / 100
 
 
+MATMUL_PRECISIONS = ("default", "high", "highest")
+
+
 @dataclasses.dataclass(frozen=True)
 class Physics:
   """MJX integration and actuation settings.
@@ -116,6 +119,9 @@ class Physics:
   ls_iterations: int = 1
   contact_solref: tuple = (0.02, 1.0)
   contact_solimp: tuple = (0.95, 0.99, 0.001, 0.5, 2.0)
+  # JAX matmul precision of MJX's products (mass matrix, contact Jacobians, the Newton Hessian).
+  # "highest": true float32 everywhere; "default" lets H100/H200 use TF32 (10-bit mantissa).
+  matmul_precision: str = "highest"
 
   def __post_init__(self):
     _require(self.timestep > 0, f"timestep must be > 0, got {self.timestep}")
@@ -127,6 +133,8 @@ class Physics:
     _require(self.solver in ("Newton", "CG"), f"solver must be Newton or CG, got {self.solver!r}")
     _require(self.integrator in ("Euler", "implicitfast"),
              f"integrator must be Euler or implicitfast, got {self.integrator!r}")
+    _require(self.matmul_precision in MATMUL_PRECISIONS,
+             f"matmul_precision must be one of {MATMUL_PRECISIONS}, got {self.matmul_precision!r}")
     for name in ("solver_iterations", "ls_iterations"):
       value = getattr(self, name)
       _require(isinstance(value, int) and value >= 1, f"{name} must be an int >= 1, got {value}")

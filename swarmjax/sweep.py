@@ -129,6 +129,7 @@ class SweepConfig:
     d = dict(d)
     physics = dict(d.pop("physics"))
     physics = {k: tuple(v) if isinstance(v, list) else v for k, v in physics.items()}
+    physics.setdefault("matmul_precision", "default")  # folders made before the field traced so
     return cls(params=Params(**d.pop("params")), physics=Physics(**physics),
                **{k: tuple(v) if isinstance(v, list) else v for k, v in d.items()})
 

@@ -130,7 +130,7 @@ def physics_step(mjx_model, data, wheels: jax.Array, params: Params, physics: Ph
 
   Returns the new data and the smallest signed distance between any two bodies seen at the
   substeps (negative: interpenetration), which is ``inf`` for a lone robot without nest contact
-  candidates.
+  candidates. MJX's products are traced at ``physics.matmul_precision``.
   """
   data = data.replace(ctrl=drive_command(wheels, params).astype(data.ctrl.dtype))
 
@@ -138,7 +138,8 @@ def physics_step(mjx_model, data, wheels: jax.Array, params: Params, physics: Ph
     data = mjx.step(mjx_model, data)
     return data, _min_contact_distance(data)
 
-  data, gaps = jax.lax.scan(substep, data, None, length=physics.substeps)
+  with jax.default_matmul_precision(physics.matmul_precision):
+    data, gaps = jax.lax.scan(substep, data, None, length=physics.substeps)
   return data, gaps.min()
 
 

@@ -258,3 +258,10 @@ def test_wilson_interval():
   assert abs(low - 0.4902) < 1e-3 and abs(high - 0.9433) < 1e-3
   low, high = wilson_interval(0, 100)
   assert abs(low) < 1e-12 and 0.03 < high < 0.04
+
+
+def test_a_config_recorded_before_matmul_precision_existed_reads_as_default_precision():
+  old = SweepConfig().to_json()
+  del old["physics"]["matmul_precision"]
+  assert SweepConfig.from_json(old).physics.matmul_precision == "default"
+  assert SweepConfig.from_json(SweepConfig().to_json()) == SweepConfig()

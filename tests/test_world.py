@@ -2,6 +2,7 @@
 into each other or into the nest, and the drive tracks the wheel command within a control step."""
 
 import functools
+import re
 
 import jax
 import jax.numpy as jnp
@@ -77,3 +78,20 @@ def test_drive_tracks_the_command_without_side_slip():
 def test_timestep_must_match_the_control_step():
   with pytest.raises(ValueError, match="t_control"):
     world.build_model(Setup(2, "static"), P, Physics(timestep=0.02, substeps=4))
+
+
+@pytest.mark.parametrize("precision", ["default", "highest"])
+def test_mjx_products_are_traced_at_the_configured_matmul_precision(precision):
+  physics = Physics(matmul_precision=precision)
+  setup = Setup(2, "static", None)
+  _, m = world.build_model(setup, P, physics)
+  d = world.initial_data(m, jnp.asarray([[0.5, 0.0, 0.0], [0.7, 0.0, 0.0]]))
+  hlo = jax.jit(lambda m, d: world.physics_step(m, d, jnp.zeros((2, 2)), P, physics)
+                ).lower(m, d).as_text()
+  found = set(re.findall(r"precision = \[(\w+), (\w+)\]", hlo))
+  assert found == {(precision.upper(), precision.upper())}
+
+
+def test_unknown_matmul_precision_is_refused():
+  with pytest.raises(ValueError, match="matmul_precision"):
+    Physics(matmul_precision="tf32")
