@@ -16,7 +16,8 @@ import pandas as pd
 
 from swarmjax.codes import State
 from swarmjax.summary import summarize
-from swarmjax.sweep import SweepConfig, read_csv_metadata, read_metadata, stored_config
+from swarmjax.sweep import (SweepConfig, normalized_config, read_csv_metadata, read_metadata,
+                            stored_config)
 
 TRIAL_KEYS = ["p_expl_chain", "p_chain_expl", "seed"]
 
@@ -65,7 +66,7 @@ def check_sweep(out_dir: str, partial: bool = False) -> Report:
         report.problems.append(f"{setup_id}: table missing")
       continue
     meta = read_metadata(path)
-    if meta.get("config") != stored:
+    if normalized_config(meta.get("config")) != stored:
       report.problems.append(f"{setup_id}: its metadata holds another config than sweep.json")
     if meta.get("setup_id") != setup_id:
       report.problems.append(f"{setup_id}: metadata names setup {meta.get('setup_id')!r}")
@@ -128,7 +129,7 @@ def _check_summary(out_dir: str, stored: dict, frames: list):
   path = os.path.join(out_dir, "summary.csv")
   if not os.path.exists(path):
     return ["summary.csv missing"]
-  if read_csv_metadata(path).get("config") != stored:
+  if normalized_config(read_csv_metadata(path).get("config")) != stored:
     return ["summary.csv holds another config than sweep.json"]
   if not frames:
     return []

@@ -119,9 +119,10 @@ class Physics:
   ls_iterations: int = 1
   contact_solref: tuple = (0.02, 1.0)
   contact_solimp: tuple = (0.95, 0.99, 0.001, 0.5, 2.0)
-  # JAX matmul precision of MJX's products (mass matrix, contact Jacobians, the Newton Hessian).
-  # "highest": true float32 everywhere; "default" lets H100/H200 use TF32 (10-bit mantissa).
-  matmul_precision: str = "highest"
+  # JAX matmul precision of MJX's products (mass matrix, contact Jacobians, the Newton Hessian):
+  # "default" lets H100/H200 use TF32 (10-bit mantissa), "highest" is float32 throughout; the
+  # same on CPU. benchmarks/NOTES.md ("TF32") has what each gives on the GPU.
+  matmul_precision: str = "default"
 
   def __post_init__(self):
     _require(self.timestep > 0, f"timestep must be > 0, got {self.timestep}")

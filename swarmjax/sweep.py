@@ -214,7 +214,13 @@ def stored_config(out_dir: str) -> Optional[dict]:
   if not os.path.exists(manifest):
     return None
   with open(manifest) as f:
-    return json.load(f)["config"]
+    return normalized_config(json.load(f)["config"])
+
+
+def normalized_config(recorded: Optional[dict]) -> Optional[dict]:
+  """A recorded config (JSON) with the fields added since filled in at their defaults of then,
+  so that folders and tables of one design compare equal across versions."""
+  return None if recorded is None else SweepConfig.from_json(recorded).to_json()
 
 
 def _existing_parent(path: str) -> str:

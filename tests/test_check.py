@@ -9,7 +9,7 @@ import pytest
 
 from swarmjax import cli
 from swarmjax.check import check_sweep
-from swarmjax.sweep import SweepConfig, read_metadata, write_parquet
+from swarmjax.sweep import SweepConfig, read_metadata, stored_config, write_parquet
 
 SMOKE = os.path.join(os.path.dirname(__file__), "..", "results", "smoke")
 FULL_GRID = os.path.join(os.path.dirname(__file__), "..", "results", "sweep")
@@ -38,8 +38,7 @@ def test_committed_smoke_results_pass():
 
 def test_committed_full_grid_is_the_default_design_and_consistent_as_far_as_it_has_run():
   """results/sweep is `swarmjax sweep` with no options, run on a GPU in slices (issue 5)."""
-  with open(os.path.join(FULL_GRID, "sweep.json")) as f:
-    assert json.load(f)["config"] == SweepConfig().to_json()
+  assert stored_config(FULL_GRID) == SweepConfig().to_json()
   found = check_sweep(FULL_GRID, partial=True)
   assert found.ok, found.problems
   assert found.n_setups >= 8 and found.n_setups + found.n_missing == 24

@@ -15,7 +15,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from swarmjax import sweep
 from swarmjax.cli import main
+from swarmjax.config import Physics
 from swarmjax.summary import summarize, wilson_interval
 from swarmjax.sweep import SweepConfig, read_metadata, run_sweep
 
@@ -265,3 +267,14 @@ def test_a_config_recorded_before_matmul_precision_existed_reads_as_default_prec
   del old["physics"]["matmul_precision"]
   assert SweepConfig.from_json(old).physics.matmul_precision == "default"
   assert SweepConfig.from_json(SweepConfig().to_json()) == SweepConfig()
+
+
+def test_a_folder_recorded_before_matmul_precision_existed_resumes_only_at_default_precision(
+    tmp_path):
+  old = sweep.metadata(SweepConfig())
+  del old["config"]["physics"]["matmul_precision"]
+  (tmp_path / "sweep.json").write_text(json.dumps(old))
+  sweep.check_out_dir(str(tmp_path), SweepConfig(), overwrite=False)
+  highest = SweepConfig(physics=Physics(matmul_precision="highest"))
+  with pytest.raises(ValueError, match="another config"):
+    sweep.check_out_dir(str(tmp_path), highest, overwrite=False)
