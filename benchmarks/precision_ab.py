@@ -50,6 +50,19 @@ def run(setup, seeds, p_ec, p_ce, steps, precision, device, record):
   return outcome, trace, seconds, repeat
 
 
+def _z_scores(a: dict, b: dict, n: int) -> dict:
+  """Differences of two runs' success rate and mean max distance in standard errors."""
+  pooled = (a["success"] + b["success"]) / 2
+  se_success = np.sqrt(2 * pooled * (1 - pooled) / n)
+  se_distance = np.sqrt((a["max_distance_sd"] ** 2 + b["max_distance_sd"] ** 2) / n)
+
+  def diff(key, se):
+    return float((b[key] - a[key]) / se) if se > 0 else 0.0
+
+  return {"success": diff("success", se_success),
+          "max_distance": diff("max_distance_mean", se_distance)}
+
+
 def main():
   ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
   ap.add_argument("--robots", type=int, default=10)
@@ -110,6 +123,11 @@ def main():
     long[precision + "_us_per_trial_step"] = seconds / (len(seeds) * args.long_steps) * 1e6
     print(f"{precision:8s} {long[precision + '_us_per_trial_step']:.3f} us per trial-step "
           f"(batch {len(seeds)})", flush=True)
+  long["z"] = [_z_scores(a, b, args.long_seeds) for a, b in zip(long["default"], long["highest"])]
+  worst = max(abs(v) for z in long["z"] for v in z.values())
+  long["decision"] = "switch to highest" if worst > 3 else "keep default"
+  print(f"z of the differences per pair: {long['z']}; largest |z| {worst:.2f}: "
+        f"{long['decision']} (rule in benchmarks/NOTES.md)", flush=True)
   result["long"] = long
   os.makedirs(os.path.dirname(args.out) or ".", exist_ok=True)
   with open(args.out, "w") as f:
