@@ -8,6 +8,7 @@ import os
 import numpy as np
 import pandas as pd
 
+from swarmjax.config import STRATEGIES
 from swarmjax.summary import summarize
 from swarmjax.sweep import read_trials
 
@@ -20,7 +21,6 @@ RATE_RANGES = ((0.0, 1.0), (0.0, 0.5))  # colour ranges of a rate's mean and sd
 # What makes a pair best, per experiment: sort keys of summary.csv columns, best first.
 BEST_BY = {"chain_formation": (("max_distance_m_mean", False), ("n_chains_mean", False)),
            "goal_search": (("success_rate", False), ("completion_time_s_mean", True))}
-STRATEGIES = ("static", "aligning", "moving")
 
 
 def grid_stats(trials: pd.DataFrame, metric: str):
@@ -87,7 +87,7 @@ def overview_figure(trials, experiment, metric, label, path):
   """Means of one metric for every setup of an experiment: rows strategies, columns setups."""
   import matplotlib.pyplot as plt
   sub = trials[trials["experiment"] == experiment]
-  strategies = [s for s in ("static", "aligning", "moving") if s in set(sub["strategy"])]
+  strategies = [s for s in STRATEGIES if s in set(sub["strategy"])]
   column = "n_robots" if experiment == "chain_formation" else "prey_distance_cm"
   columns = sorted(sub[column].unique())
   stats = {}
