@@ -129,7 +129,7 @@ class SweepConfig:
     d = dict(d)
     physics = dict(d.pop("physics"))
     physics = {k: tuple(v) if isinstance(v, list) else v for k, v in physics.items()}
-    physics.setdefault("matmul_precision", "default")  # folders made before the field traced so
+    physics.setdefault("matmul_precision", "default")  # what tables made before the field used
     return cls(params=Params(**d.pop("params")), physics=Physics(**physics),
                **{k: tuple(v) if isinstance(v, list) else v for k, v in d.items()})
 
@@ -219,8 +219,12 @@ def stored_config(out_dir: str) -> Optional[dict]:
 
 def normalized_config(recorded: Optional[dict]) -> Optional[dict]:
   """A recorded config (JSON) with the fields added since filled in at their defaults of then,
-  so that folders and tables of one design compare equal across versions."""
-  return None if recorded is None else SweepConfig.from_json(recorded).to_json()
+  so that folders and tables of one design compare equal across versions. What is not a config
+  of any version is returned as it is (and so compares unequal)."""
+  try:
+    return SweepConfig.from_json(recorded).to_json()
+  except (TypeError, KeyError, ValueError, AttributeError):
+    return recorded
 
 
 def _existing_parent(path: str) -> str:

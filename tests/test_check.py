@@ -105,3 +105,11 @@ def test_config_mismatch_and_missing_table(sweep_copy, capsys):
   assert any("goal_search-moving-d180: table missing" in p for p in problems)
   assert cli.main(["check", sweep_copy]) == 1
   assert "problem(s)" in capsys.readouterr().out
+
+
+def test_a_table_with_an_unreadable_config_is_reported_not_raised(sweep_copy):
+  path = os.path.join(sweep_copy, TABLE)
+  meta = read_metadata(path)
+  meta["config"] = {"steps": 300}  # no params, no physics: not a config of any version
+  write_parquet(pd.read_parquet(path), path, meta)
+  assert any("another config" in p for p in check_sweep(sweep_copy).problems)
