@@ -14,7 +14,13 @@
 # For a dry run elsewhere: SWARMJAX_SKIP_SETUP=1 SWARMJAX_LIVE=<dir> SWEEP_ARGS="--preset smoke"
 WAIT=${1:-540}
 LIVE=${SWARMJAX_LIVE:-/tmp/live}
-running() { [ -f "$LIVE/pid" ] && kill -0 "$(cat "$LIVE/pid")" 2>/dev/null; }
+# A later call on the same warm machine may run in another PID namespace, where kill -0 cannot see
+# the sweep; there a log written in the last 150 s (progress comes every ~90 s) counts as running.
+# The sweep's exit status in $LIVE/rc marks it ended in either case.
+log_fresh() { [ -f "$LIVE/sweep.log" ] && [ $(($(date +%s) - $(stat -c %Y "$LIVE/sweep.log"))) -lt 150 ]; }
+running() {
+  [ ! -f "$LIVE/rc" ] && [ -f "$LIVE/pid" ] && { kill -0 "$(cat "$LIVE/pid")" 2>/dev/null || log_fresh; }
+}
 
 if running; then
   echo "sweep already running on this warm machine (pid $(cat "$LIVE/pid"))"
@@ -25,9 +31,11 @@ else
   if [ ! -d "$LIVE/results/sweep" ] && [ -d results/sweep ]; then
     cp -r results/sweep "$LIVE/results/"
   fi
-  # shellcheck disable=SC2086  # SWEEP_ARGS is a list of options
-  (cd "$LIVE" && setsid python3 -m swarmjax sweep --out results/sweep $SWEEP_ARGS \
-     >>"$LIVE/sweep.log" 2>&1 </dev/null & echo $! >"$LIVE/pid")
+  rm -f "$LIVE/rc"
+  export SWEEP_ARGS
+  # shellcheck disable=SC2016  # expanded by the inner shell; SWEEP_ARGS is a list of options
+  (cd "$LIVE" && setsid bash -c 'python3 -m swarmjax sweep --out results/sweep $SWEEP_ARGS \
+     >>sweep.log 2>&1 </dev/null; echo $? >rc' & echo $! >"$LIVE/pid")
   echo "sweep started (pid $(cat "$LIVE/pid")), commit $SWARMJAX_GIT_COMMIT"
 fi
 
