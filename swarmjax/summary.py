@@ -14,7 +14,9 @@ Z95 = 1.959963984540054
 
 
 def wilson_interval(successes, trials, z: float = Z95):
-  """Wilson score interval (low, high) for a binomial proportion; NaN where trials == 0."""
+  """Wilson score interval (low, high) for a binomial proportion; NaN where trials == 0. The
+  bounds are clipped to bracket the proportion, which rounding alone would miss at 0 and 1
+  (a low of 3e-18 at 0 of 100)."""
   successes = np.asarray(successes, float)
   trials = np.asarray(trials, float)
   with np.errstate(invalid="ignore", divide="ignore"):
@@ -22,7 +24,7 @@ def wilson_interval(successes, trials, z: float = Z95):
     denom = 1 + z**2 / trials
     centre = (p + z**2 / (2 * trials)) / denom
     half = z * np.sqrt(p * (1 - p) / trials + z**2 / (4 * trials**2)) / denom
-  return np.clip(centre - half, 0.0, 1.0), np.clip(centre + half, 0.0, 1.0)
+  return np.clip(centre - half, 0.0, p), np.clip(centre + half, p, 1.0)
 
 
 def summarize(trials: pd.DataFrame) -> pd.DataFrame:

@@ -259,7 +259,12 @@ def test_wilson_interval():
   low, high = wilson_interval(8, 10)
   assert abs(low - 0.4902) < 1e-3 and abs(high - 0.9433) < 1e-3
   low, high = wilson_interval(0, 100)
-  assert abs(low) < 1e-12 and 0.03 < high < 0.04
+  assert low == 0.0 and 0.03 < high < 0.04
+  assert wilson_interval(100, 100)[1] == 1.0
+  successes = np.arange(101)
+  low, high = wilson_interval(successes, 100)
+  assert np.all(low <= successes / 100) and np.all(successes / 100 <= high)
+  assert np.all(np.isnan(wilson_interval(0, 0)))
 
 
 def test_a_config_recorded_before_matmul_precision_existed_reads_as_default_precision():
