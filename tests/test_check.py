@@ -41,7 +41,7 @@ def test_committed_full_grid_is_the_default_design_and_consistent_as_far_as_it_h
   assert stored_config(FULL_GRID) == SweepConfig().to_json()
   found = check_sweep(FULL_GRID, partial=True)
   assert found.ok, found.problems
-  assert found.n_setups >= 11 and found.n_setups + found.n_missing == 24
+  assert found.n_setups >= 16 and found.n_setups + found.n_missing == 24
   assert found.n_trials == 10_000 * found.n_setups and found.n_nan == 0
   assert all("NVIDIA H" in d for d in found.devices), found.devices  # H100 or H200
   if found.n_missing == 0:
