@@ -105,7 +105,9 @@ def _check_table(frame: pd.DataFrame, spec, config: SweepConfig, expected: pd.Da
     if not (frame[column] == value).all():
       problems.append(f"column {column} is not {value!r} throughout")
   good = frame[~frame["nan"].astype(bool)]
-  horizon = config.steps * config.params.t_control
+  # Completion times are float32 step counts times the control period; a trial that succeeds on
+  # its last step ends at the horizon itself, which float32 may round up by one part in 10^7.
+  horizon = config.steps * config.params.t_control * (1 + 1e-6)
   ranges = {"n_chains": (0, spec.n_robots), "chain_length": (0, spec.n_robots),
             "max_distance_m": (0.0, np.inf), "completion_time_s": (0.0, horizon),
             "max_penetration_m": (0.0, np.inf)}
@@ -119,9 +121,6 @@ def _check_table(frame: pd.DataFrame, spec, config: SweepConfig, expected: pd.Da
     problems.append("final state counts do not add up to the robot count")
   if spec.experiment == "chain_formation" and good["success"].any():
     problems.append("success recorded without a prey")
-  lost = good["success"] & (good["completion_time_s"] >= horizon + 1e-6)
-  if lost.any():
-    problems.append("successful trials with a completion time past the horizon")
   return problems
 
 
