@@ -9,7 +9,9 @@ import pytest
 
 from swarmjax import cli
 from swarmjax.check import check_sweep
-from swarmjax.sweep import SweepConfig, read_metadata, stored_config, write_parquet
+from swarmjax.summary import summarize
+from swarmjax.sweep import (SweepConfig, read_csv_metadata, read_metadata, read_trials,
+                            stored_config, write_csv, write_parquet)
 
 SMOKE = os.path.join(os.path.dirname(__file__), "..", "results", "smoke")
 FULL_GRID = os.path.join(os.path.dirname(__file__), "..", "results", "sweep")
@@ -36,16 +38,14 @@ def test_committed_smoke_results_pass():
   assert found.devices == {"1 x cpu"} and len(found.commits) == 1 and found.run_s > 0
 
 
-def test_committed_full_grid_is_the_default_design_and_consistent_as_far_as_it_has_run():
+def test_committed_full_grid_is_the_default_design_complete_and_consistent():
   """results/sweep is `swarmjax sweep` with no options, run on a GPU in slices (issue 5)."""
   assert stored_config(FULL_GRID) == SweepConfig().to_json()
-  found = check_sweep(FULL_GRID, partial=True)
+  found = check_sweep(FULL_GRID)
   assert found.ok, found.problems
-  assert found.n_setups >= 16 and found.n_setups + found.n_missing == 24
-  assert found.n_trials == 10_000 * found.n_setups and found.n_nan == 0
+  assert (found.n_setups, found.n_missing) == (24, 0)
+  assert found.n_trials == 240_000 and found.n_nan == 0
   assert all("NVIDIA H" in d for d in found.devices), found.devices  # H100 or H200
-  if found.n_missing == 0:
-    assert check_sweep(FULL_GRID).ok  # complete: .chunks gone, summary.csv consistent
 
 
 def test_partial_check_counts_what_has_not_run(sweep_copy):
@@ -78,6 +78,23 @@ def test_trial_outside_the_config(sweep_copy):
 def test_value_out_of_range(sweep_copy):
   rewrite(sweep_copy, lambda f: f.assign(n_chains=f["n_chains"].where(f.index != 5, 99)))
   assert any("n_chains outside" in p for p in check_sweep(sweep_copy).problems)
+
+
+def test_completion_time_at_the_horizon_passes_and_past_it_does_not(sweep_copy):
+  """A trial that reaches the prey on its last step completes at the horizon (seen at 1000 s)."""
+  config = SweepConfig.from_json(stored_config(sweep_copy))
+  horizon = config.steps * config.params.t_control
+  table = "goal_search-moving-d180.parquet"
+  summary = os.path.join(sweep_copy, "summary.csv")
+  for time, ok in ((horizon, True), (horizon + config.params.t_control, False)):
+    rewrite(sweep_copy, lambda f: f.assign(
+        success=f["success"].where(f.index != 0, True),
+        completion_time_s=f["completion_time_s"].where(f.index != 0, time).astype("float32")),
+        table)
+    write_csv(summarize(read_trials(sweep_copy)), summary, read_csv_metadata(summary))
+    problems = check_sweep(sweep_copy).problems
+    assert ok == (not problems), problems
+    assert ok or any("completion_time_s outside" in p for p in problems)
 
 
 def test_summary_that_does_not_match(sweep_copy):
