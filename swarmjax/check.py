@@ -106,7 +106,8 @@ def _check_table(frame: pd.DataFrame, spec, config: SweepConfig, expected: pd.Da
       problems.append(f"column {column} is not {value!r} throughout")
   good = frame[~frame["nan"].astype(bool)]
   # Completion times are float32 step counts times the control period; a trial that succeeds on
-  # its last step ends at the horizon itself, which float32 may round up by one part in 10^7.
+  # its last step ends at the horizon itself, which float32 rounding (one part in 10^7) may put
+  # just above: allow one part in 10^6.
   horizon = config.steps * config.params.t_control * (1 + 1e-6)
   ranges = {"n_chains": (0, spec.n_robots), "chain_length": (0, spec.n_robots),
             "max_distance_m": (0.0, np.inf), "completion_time_s": (0.0, horizon),
