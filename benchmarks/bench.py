@@ -22,6 +22,8 @@ import numpy as np  # noqa: E402
 
 import swarmjax as sj  # noqa: E402
 from swarmjax import config  # noqa: E402
+from swarmjax.config import Model  # noqa: E402
+from swarmjax.knobs import as_jax, knobs  # noqa: E402
 from swarmjax.sweep import git_commit  # noqa: E402
 
 
@@ -35,15 +37,15 @@ def bench_one(setup, batch, steps, params, physics, repeats):
   mjx_model, fn = sj.compiled_batch(setup, params, physics, steps)
   seeds = jnp.arange(batch, dtype=jnp.int32)
   grid = np.array(config.GRID_PROBABILITIES, np.float32)
-  p_ec = jnp.asarray(np.resize(np.repeat(grid, 10), batch))
-  p_ce = jnp.asarray(np.resize(np.tile(grid, 10), batch))
+  k = as_jax(knobs(setup.strategy, Model(), np.resize(np.repeat(grid, 10), batch),
+                   np.resize(np.tile(grid, 10), batch)))
   t0 = time.perf_counter()
-  compiled = fn.lower(mjx_model, seeds, p_ec, p_ce).compile()
+  compiled = fn.lower(mjx_model, seeds, k).compile()
   compile_s = time.perf_counter() - t0
   times = []
   for _ in range(repeats):
     t0 = time.perf_counter()
-    outcome, _ = compiled(mjx_model, seeds, p_ec, p_ce)
+    outcome, _ = compiled(mjx_model, seeds, k)
     jax.block_until_ready(outcome)
     times.append(time.perf_counter() - t0)
   run_s = float(np.median(times))

@@ -27,6 +27,7 @@ import numpy as np  # noqa: E402
 import swarmjax as sj  # noqa: E402
 from swarmjax import config  # noqa: E402
 from swarmjax.batch import compiled_batch  # noqa: E402
+from swarmjax.knobs import as_jax, knobs  # noqa: E402
 from swarmjax.summary import wilson_interval  # noqa: E402
 from swarmjax.sweep import git_commit  # noqa: E402
 
@@ -38,7 +39,8 @@ def run(setup, seeds, p_ec, p_ce, steps, precision, device, record):
   batch on ``device``."""
   physics = config.Physics(matmul_precision=precision)
   mjx_model, fn = compiled_batch(setup, config.Params(), physics, steps, record)
-  args = [jax.device_put(jnp.asarray(x), device) for x in (seeds, p_ec, p_ce)]
+  args = [jax.device_put(x, device) for x in
+          (jnp.asarray(seeds), as_jax(knobs(setup.strategy, config.Model(), p_ec, p_ce)))]
   model = jax.device_put(mjx_model, device)
   compiled = fn.lower(model, *args).compile()
   first = jax.block_until_ready(compiled(model, *args))

@@ -25,7 +25,9 @@ import numpy as np  # noqa: E402
 import swarmjax as sj  # noqa: E402
 from swarmjax import metrics, world  # noqa: E402
 from swarmjax.world import mjx  # noqa: E402
+from swarmjax.config import Model  # noqa: E402
 from swarmjax.controller import initial_controller  # noqa: E402
+from swarmjax.knobs import as_jax, knobs  # noqa: E402
 from swarmjax.trial import World, control, make_scene, observe, place_robots  # noqa: E402
 
 
@@ -74,38 +76,37 @@ def main(argv=None):
   pose = jax.vmap(lambda k: place_robots(k, w)[0])(keys)
   ctrl = jax.vmap(lambda _: initial_controller(args.robots))(jnp.arange(args.batch))
   data = jax.vmap(lambda p: world.initial_data(mjx_model, p))(pose)
-  p_ec = jnp.full(args.batch, 0.01)
-  p_ce = jnp.full(args.batch, 0.001)
+  k = as_jax(knobs(setup.strategy, Model(), np.full(args.batch, 0.01), np.full(args.batch, 0.001)))
 
   def cam(pose, ctrl):
     return observe(pose, make_scene(pose, ctrl, w), w)
 
-  def ctl(pose, ctrl, key, p_ec, p_ce):
+  def ctl(pose, ctrl, key, k):
     scene = make_scene(pose, ctrl, w)
     truth = observe(pose, scene, w)
-    return control(ctrl, pose, truth, scene, key, p_ec, p_ce, 0, setup.strategy, w)
+    return control(ctrl, pose, truth, scene, key, k, 0, w)
 
   def phys(m, data, wheels):
     return world.physics_step(m, data, wheels, params, physics)
 
-  def whole(m, data, ctrl, key, p_ec, p_ce):
+  def whole(m, data, ctrl, key, k):
     pose = world.pose(data)
     scene = make_scene(pose, ctrl, w)
     truth = observe(pose, scene, w)
     reached = metrics.goal_reached(ctrl, truth)
-    new, _, wheels = control(ctrl, pose, truth, scene, key, p_ec, p_ce, 0, setup.strategy, w)
+    new, _, wheels = control(ctrl, pose, truth, scene, key, k, 0, w)
     data, gap = world.physics_step(m, data, wheels, params, physics)
     return data, new, reached, gap
 
   wheels = jnp.ones((args.batch, args.robots, 2)) * 0.5
   stages = {
       "camera only": (jax.vmap(cam), (pose, ctrl)),
-      "camera + control": (jax.vmap(ctl), (pose, ctrl, keys, p_ec, p_ce)),
+      "camera + control": (jax.vmap(ctl), (pose, ctrl, keys, k)),
       "one MJX substep": (jax.vmap(mjx.step, in_axes=(None, 0)), (mjx_model, data)),
       f"physics ({physics.substeps} substeps)": (jax.vmap(phys, in_axes=(None, 0, 0)),
                                                 (mjx_model, data, wheels)),
       "whole step": (jax.vmap(whole, in_axes=(None, 0, 0, 0, 0, 0)),
-                     (mjx_model, data, ctrl, keys, p_ec, p_ce)),
+                     (mjx_model, data, ctrl, keys, k)),
   }
   device = jax.devices()[0].device_kind
   print(f"{device}: {args.robots} robots, batch {args.batch}, {physics.substeps} substeps, "

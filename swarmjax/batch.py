@@ -1,5 +1,6 @@
-"""Batches of trials: one compiled program per (setup, parameters, horizon), vmapped over
-trials, each trial a (seed, P_expl->chain, P_chain->expl) triple.
+"""Batches of trials: one compiled program per (scene, parameters, horizon), vmapped over
+trials, each trial a seed and its knobs (the probabilities, the strategy's terms, the model's
+readings; swarmjax.knobs).
 
     outcome = run_batch(Setup(10, "moving", prey_distance=2.277), seeds, p_ec, p_ce, 10_000)
     frame = outcome_frame(Setup(...), seeds, p_ec, p_ce, outcome)
@@ -14,42 +15,50 @@ import pandas as pd
 
 from swarmjax import world
 from swarmjax.codes import State
-from swarmjax.config import Params, Physics, Setup, check_probabilities
+from swarmjax.config import Model, Params, Physics, Setup, check_probabilities
+from swarmjax.controller import Cond
+from swarmjax.knobs import Knobs, as_jax, knobs, one
 from swarmjax.trial import Outcome, World, rollout
 
 
-@functools.lru_cache(maxsize=32)
 def compiled_batch(setup: Setup, params: Params, physics: Physics, n_steps: int,
                    record: bool = False):
-  """(mjx_model, jitted fn(mjx_model, seeds, p_ec, p_ce) -> (Outcome, Trace)) for a setup.
+  """(mjx_model, jitted fn(mjx_model, seeds, knobs) -> (Outcome, Trace)) for a setup's scene:
+  one program serves every strategy and model reading (they come in ``knobs``).
 
   The MJX model is an argument rather than a captured constant: XLA then treats its arrays as
   inputs, which compiles and runs much faster than folding them into the program.
   """
-  _, mjx_model = world.build_model(setup, params, physics)
-  w = World(setup, params, physics)
-  one = functools.partial(rollout, w=w, n_steps=n_steps, record=record)
-  batched = jax.vmap(one, in_axes=(None, 0, 0, 0))
-  return mjx_model, jax.jit(batched)
+  return _compiled_batch(setup.scene(), params, physics, n_steps, record)
+
+
+@functools.lru_cache(maxsize=32)
+def _compiled_batch(scene: Setup, params: Params, physics: Physics, n_steps: int, record: bool):
+  _, mjx_model = world.build_model(scene, params, physics)
+  w = World(scene, params, physics)
+  trial = functools.partial(rollout, w=w, n_steps=n_steps, record=record)
+  return mjx_model, jax.jit(jax.vmap(trial, in_axes=(None, 0, 0)))
 
 
 @functools.lru_cache(maxsize=8)
-def _compiled_scenario(setup: Setup, params: Params, physics: Physics, n_steps: int):
-  _, mjx_model = world.build_model(setup, params, physics)
-  w = World(setup, params, physics)
+def _compiled_scenario(scene: Setup, params: Params, physics: Physics, n_steps: int):
+  _, mjx_model = world.build_model(scene, params, physics)
+  w = World(scene, params, physics)
 
-  def one(mjx_model, seed, p_ec, p_ce, pose, ctrl):
-    return rollout(mjx_model, seed, p_ec, p_ce, w, n_steps, record=True, start=(pose, ctrl))
+  def trial(mjx_model, seed, k, pose, ctrl):
+    return rollout(mjx_model, seed, k, w, n_steps, record=True, start=(pose, ctrl))
 
-  return mjx_model, jax.jit(one)
+  return mjx_model, jax.jit(trial)
 
 
 def run_scenario(setup: Setup, pose, ctrl, n_steps: int, seed: int = 0, p_expl_chain=0.01,
-                 p_chain_expl=0.001, params: Params = Params(), physics: Physics = Physics()):
+                 p_chain_expl=0.001, params: Params = Params(), physics: Physics = Physics(),
+                 model: Model = Model()):
   """One scripted trial from a given pose (n, 3) and controller; returns (Outcome, Trace)."""
   seeds, p_ec, p_ce = validate_batch(setup, params, [seed], p_expl_chain, p_chain_expl, n_steps)
-  mjx_model, fn = _compiled_scenario(setup, params, physics, int(n_steps))
-  outcome, trace = fn(mjx_model, seeds[0], p_ec[0], p_ce[0], jnp.asarray(pose, jnp.float32), ctrl)
+  mjx_model, fn = _compiled_scenario(setup.scene(), params, physics, int(n_steps))
+  k = as_jax(one(knobs(setup.strategy, model, p_ec, p_ce), 0))
+  outcome, trace = fn(mjx_model, seeds[0], k, jnp.asarray(pose, jnp.float32), ctrl)
   return jax.tree_util.tree_map(np.asarray, (outcome, trace))
 
 
@@ -74,15 +83,24 @@ def validate_batch(setup: Setup, params: Params, seeds, p_expl_chain, p_chain_ex
 
 
 def run_batch(setup: Setup, seeds, p_expl_chain, p_chain_expl, n_steps: int,
-              params: Params = Params(), physics: Physics = Physics(), record: bool = False):
+              params: Params = Params(), physics: Physics = Physics(), record: bool = False,
+              model: Model = Model(), strategies=None):
   """Runs one trial per entry of ``seeds`` (probabilities broadcast to its shape).
 
+  ``model``: one Model, or one per trial; ``strategies``: one strategy name per trial instead of
+  ``setup.strategy`` (a batch may mix them: they share the compiled program).
   Returns an ``Outcome`` of numpy arrays with a leading trial axis (and the ``Trace`` too when
   ``record``).
   """
   seeds, p_ec, p_ce = validate_batch(setup, params, seeds, p_expl_chain, p_chain_expl, n_steps)
+  strategy = setup.strategy if strategies is None else list(strategies)
+  if strategy is None:
+    raise ValueError("a setup without a strategy needs one strategy per trial (strategies=)")
+  k = knobs(strategy, model if isinstance(model, Model) else list(model), p_ec, p_ce)
+  if k.p_expl_chain.shape != seeds.shape:
+    raise ValueError(f"{seeds.shape[0]} seeds but knobs for shape {k.p_expl_chain.shape}")
   mjx_model, fn = compiled_batch(setup, params, physics, int(n_steps), record)
-  outcome, trace = fn(mjx_model, jnp.asarray(seeds), jnp.asarray(p_ec), jnp.asarray(p_ce))
+  outcome, trace = fn(mjx_model, jnp.asarray(seeds), as_jax(k))
   outcome = Outcome(*(np.asarray(x) for x in outcome))
   if record:
     return outcome, jax.tree_util.tree_map(np.asarray, trace)
@@ -112,4 +130,17 @@ def outcome_frame(setup: Setup, seeds, p_expl_chain, p_chain_expl,
   })
   for state in State:
     frame[f"final_{state.name.lower()}"] = counts[:, state]
+  frame = frame.assign(**diagnostic_columns(outcome))
   return frame
+
+
+def diagnostic_columns(outcome: Outcome) -> dict:
+  """The per-trial diagnostics as named columns (docs/model.md, "Diagnostics")."""
+  columns = {"max_distance_any_m": outcome.max_distance_any, "n_lit": outcome.n_lit,
+             "n_connected": outcome.n_connected, "lit_mean": outcome.lit_mean,
+             "connected_mean": outcome.connected_mean, "link_breaks": outcome.link_breaks}
+  for state in State:
+    columns[f"time_{state.name.lower()}"] = np.asarray(outcome.state_time)[:, state]
+  for cond in Cond:
+    columns[f"changes_{cond.name.lower()}"] = np.asarray(outcome.transitions)[:, cond]
+  return columns

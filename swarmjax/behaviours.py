@@ -13,11 +13,13 @@ import jax.numpy as jnp
 
 from swarmjax.codes import Colour, State, is_chain_member_colour, previous_mask, \
   is_robot_colour, successor
-from swarmjax.config import Params
+from swarmjax.config import MEMBER_TERMS, Params
 from swarmjax.controller import Controller, closest, mode
+from swarmjax.knobs import Knobs
 from swarmjax.perception import Objects
 
-STATIC, MOVING = "static", "moving"
+ADJUST, AVOID, ALIGN, MERGE, LEAD = (MEMBER_TERMS.index(t) for t in
+                                     ("adjust", "avoid", "align", "merge", "lead"))
 
 
 def unit(alpha):
@@ -71,8 +73,9 @@ def choose_member(objects: Objects, forward):
   return jnp.where(pick_second, second, first), has_first
 
 
-def behaviour(ctrl: Controller, objects: Objects, activation, strategy: str, params: Params):
-  """Summed motor-schema vector (2,) of one robot in its (new) state."""
+def behaviour(ctrl: Controller, objects: Objects, activation, knobs: Knobs, params: Params):
+  """Summed motor-schema vector (2,) of one robot in its (new) state; a positioned member sums
+  the terms its strategy's row (``knobs.terms``, config.STRATEGY_TERMS) weights."""
   # Unseen objects carry dist = inf; park them at the camera range so masked terms stay finite.
   d = jnp.where(objects.seen, objects.dist, params.d_camera)
   alpha, colour = objects.bearing, objects.colour
@@ -93,15 +96,16 @@ def behaviour(ctrl: Controller, objects: Objects, activation, strategy: str, par
   same, has_same = closest(objects.seen & (colour == ctrl.colour), objects)
   f_ad_prev = params.g_ad * adjust_distance(d[prev], alpha[prev], params.d_chain, params)
   f_joining = f_ad_prev + f_ac
-  f_member = (f_ad_prev + f_ac
-              + jnp.where(has_next, params.g_al * adjust_angle(alpha[prev], alpha[nxt]), 0.0)
-              + jnp.where(has_same, params.g_me * merge(d[same], alpha[same], params), 0.0))
-  if strategy == MOVING:
-    sees_explorer = (objects.seen & (colour == Colour.EXPLORER)).any()
-    leads = (ctrl.state == State.CHAIN_LAST) & ~sees_explorer
-    f_member = f_member + jnp.where(leads, params.g_mp_last * move_perpendicular(alpha[prev]), 0.0)
-  if strategy == STATIC:
-    f_member = jnp.zeros(2)
+  terms = knobs.terms
+  sees_explorer = (objects.seen & (colour == Colour.EXPLORER)).any()
+  leads = (ctrl.state == State.CHAIN_LAST) & ~sees_explorer
+  f_member = (terms[ADJUST] * f_ad_prev + terms[AVOID] * f_ac
+              + jnp.where(has_next,
+                          terms[ALIGN] * params.g_al * adjust_angle(alpha[prev], alpha[nxt]), 0.0)
+              + jnp.where(has_same, terms[MERGE] * params.g_me * merge(d[same], alpha[same], params),
+                          0.0)
+              + jnp.where(leads, terms[LEAD] * params.g_mp_last * move_perpendicular(alpha[prev]),
+                          0.0))
   f_member = jnp.where(has_prev, f_member, 0.0)  # no reference point: stand still
 
   # Lost near other robots: keep d_lost from each of them.

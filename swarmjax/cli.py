@@ -56,7 +56,13 @@ def parse_overrides(pairs, cls, what):
                        f"{', '.join(fields)}")
     default = getattr(cls(), name)
     try:
-      if isinstance(default, tuple):
+      if isinstance(default, str) or default is None:
+        out[name] = value
+      elif isinstance(default, bool):
+        if value.lower() not in ("true", "false", "1", "0"):
+          raise ValueError
+        out[name] = value.lower() in ("true", "1")
+      elif isinstance(default, tuple):
         out[name] = tuple(float(v) for v in value.split(","))
       else:
         out[name] = type(default)(value)
@@ -71,8 +77,12 @@ def defaults_epilog() -> str:
                      for f in dataclasses.fields(cfg.Params))
   physics = ", ".join(f"{f.name}={getattr(cfg.Physics(), f.name)}"
                       for f in dataclasses.fields(cfg.Physics))
+  model = "; ".join(f"{name}={getattr(cfg.Model(), name)} (one of {', '.join(choices)})"
+                    for name, choices in cfg.CHOICES.items())
   smoke = ", ".join(f"{k}={v}" for k, v in PRESETS["smoke"].items())
   return (f"model parameters (--param NAME=VALUE): {params}\n\n"
+          f"model readings where the thesis is open (--model NAME=VALUE; docs/model.md): "
+          f"{model}\n\n"
           f"physics settings (--physics NAME=VALUE): {physics}\n\n"
           f"--preset smoke: {smoke}")
 
@@ -118,6 +128,8 @@ def build_parser() -> argparse.ArgumentParser:
                      help="override a model parameter (repeatable; list below)")
   sweep.add_argument("--physics", action="append", metavar="NAME=VALUE",
                      help="override a physics setting (repeatable; list below)")
+  sweep.add_argument("--model", action="append", metavar="NAME=VALUE",
+                     help="choose a model reading (repeatable; list below)")
   sweep.add_argument("--time-limit", type=float, metavar="SECONDS",
                      help="stop cleanly between chunks before the next one would end past this "
                           "many seconds (for wall-time-limited jobs; rerun to carry on)")
@@ -175,7 +187,8 @@ def sweep_config(args):
       values[field] = getattr(args, option)
   params = cfg.Params(**parse_overrides(args.param, cfg.Params, "param"))
   physics = cfg.Physics(**parse_overrides(args.physics, cfg.Physics, "physics"))
-  return SweepConfig(params=params, physics=physics, **values)
+  model = cfg.Model(**parse_overrides(args.model, cfg.Model, "model"))
+  return SweepConfig(params=params, physics=physics, model=model, **values)
 
 
 def start_distributed(args) -> None:

@@ -12,7 +12,67 @@ import dataclasses
 import math
 from typing import Optional
 
-STRATEGIES = ("static", "aligning", "moving")
+# Multipliers of a positioned chain-member's behaviour terms (each times its gain of Params):
+# adjust distance to the previous member (g_ad), avoid collisions (g_ac), adjust angle (g_al),
+# merge (g_me), and move perpendicular for the last member that sees no explorer (g_mp_last).
+# A new strategy is one more row.
+MEMBER_TERMS = ("adjust", "avoid", "align", "merge", "lead")
+STRATEGY_TERMS = {
+    "static": dict(adjust=0.0, avoid=0.0, align=0.0, merge=0.0, lead=0.0),
+    "aligning": dict(adjust=1.0, avoid=1.0, align=1.0, merge=1.0, lead=0.0),
+    "moving": dict(adjust=1.0, avoid=1.0, align=1.0, merge=1.0, lead=1.0),
+}
+
+# Condition 2 (a chain-member leaves its chain), readings of "only the previous chain colour
+# detected": index = code in Knobs.leave_rule.
+LEAVE_RULES = (
+    "only_previous",  # the previous member is perceived, and nothing of any other colour
+    "nothing_else",  # nothing of any colour but the previous one (the previous may be unseen)
+    "tail_no_explorer",  # the two restrictions the thesis explains: no next colour (the robot
+    # is a tail), no robot with its LEDs off (explorers rely on it); and no prey
+)
+# A joiner (CHAIN_LAST, not yet positioned) goes back to exploring when...
+JOINER_GIVE_UP = (
+    "crowded_or_lost",  # ...it perceives more than one chain-member, or loses its previous one
+    "lost",  # ...it loses its previous member
+)
+# A positioned chain-member that perceives no robot and not the nest (condition 6)...
+MEMBER_ALONE = (
+    "stays",  # ...keeps its place and its LEDs
+    "lost",  # ...turns its LEDs off and is lost (LOST_ROBOTS), a backward explorer once found
+)
+
+
+@dataclasses.dataclass(frozen=True)
+class Model:
+  """Readings of the thesis where it is open (docs/model.md says why each default).
+
+  leave_rule: condition 2, one of LEAVE_RULES; joiner_give_up: one of JOINER_GIVE_UP;
+  member_alone: one of MEMBER_ALONE.
+  """
+
+  leave_rule: str = "only_previous"
+  joiner_give_up: str = "crowded_or_lost"
+  member_alone: str = "stays"
+
+  def __post_init__(self):
+    for name, choices in CHOICES.items():
+      value = getattr(self, name)
+      if value not in choices:
+        raise ValueError(f"model option {name} must be one of {', '.join(choices)}; "
+                         f"got {value!r}")
+
+  @classmethod
+  def v1(cls) -> "Model":
+    """The readings the first full grid (results/sweep-v1) was made with: SPEC's own."""
+    return cls(leave_rule="only_previous", joiner_give_up="crowded_or_lost",
+               member_alone="stays")
+
+
+CHOICES = {"leave_rule": LEAVE_RULES, "joiner_give_up": JOINER_GIVE_UP,
+           "member_alone": MEMBER_ALONE}
+
+STRATEGIES = tuple(STRATEGY_TERMS)
 GRID_PROBABILITIES = (0.001, 0.002, 0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0)
 GOAL_SEARCH_CHAIN_LENGTHS = (3, 4, 5, 6, 7, 8)
 # The thesis labels the six formula distances in steps of 45 cm.
@@ -149,20 +209,22 @@ class Physics:
 
 @dataclasses.dataclass(frozen=True)
 class Setup:
-  """One experimental setup: what a single compiled program simulates.
+  """One experimental setup: robot count, chain strategy and prey.
 
   ``prey_distance`` is measured from the nest's edge to the prey's edge, in metres; ``None``
-  means no prey (chain formation). The prey sits on the positive x axis.
+  means no prey (chain formation). The prey sits on the positive x axis. The strategy does not
+  shape the compiled program (it reaches it as data, swarmjax.knobs): ``scene()`` is the part
+  that does, and ``strategy=None`` stands for a scene whose trials choose their own.
   """
 
   n_robots: int
-  strategy: str
+  strategy: Optional[str]
   prey_distance: Optional[float] = None
 
   def __post_init__(self):
     _require(isinstance(self.n_robots, int) and not isinstance(self.n_robots, bool)
              and self.n_robots >= 1, f"n_robots must be an int >= 1, got {self.n_robots!r}")
-    _require(self.strategy in STRATEGIES,
+    _require(self.strategy is None or self.strategy in STRATEGIES,
              f"unknown strategy {self.strategy!r}; choose one of {', '.join(STRATEGIES)}")
     if self.prey_distance is not None:
       _require(math.isfinite(self.prey_distance) and self.prey_distance > 0,
@@ -172,6 +234,10 @@ class Setup:
   @property
   def has_prey(self) -> bool:
     return self.prey_distance is not None
+
+  def scene(self) -> "Setup":
+    """What one compiled program simulates: the robots and the prey, any strategy."""
+    return dataclasses.replace(self, strategy=None)
 
   def check(self, params: Params) -> None:
     """Checks that the robots fit the placement disc; raises ValueError if not."""

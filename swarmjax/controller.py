@@ -16,7 +16,8 @@ import numpy as np
 
 from swarmjax.codes import Colour, State, is_chain_member_colour, is_chain_state, \
   previous_mask, is_robot_colour, successor
-from swarmjax.config import Params
+from swarmjax.config import MEMBER_ALONE, Params
+from swarmjax.knobs import Knobs
 from swarmjax.perception import Objects
 
 
@@ -44,6 +45,7 @@ class Cond(enum.IntEnum):
   NEXT = 8  # (7)
   NO_NEXT = 9  # (8)
   MEMBER = 10  # (4)
+  ALONE = 11  # (6) for a positioned chain-member, where Model.member_alone is "lost"
 
 
 class Effect(enum.IntEnum):
@@ -53,6 +55,7 @@ class Effect(enum.IntEnum):
   POSITION = 3  # light the LEDs
   UNCHAIN = 4  # leave the chain (or the joining phase)
   RESTORE = 5  # back to the remembered explorer sub-state
+  LOSE = 6  # leave the chain lost, to come back as a backward explorer
 
 
 M, S, C, E = Mode, State, Cond, Effect
@@ -67,6 +70,7 @@ TABLE_ROWS = (
     ((M.JOINING,), C.GIVE_UP, S.FORWARD_EXPLORER, E.UNCHAIN),
     ((M.JOINING,), C.REACHED, S.CHAIN_LAST, E.POSITION),
     ((M.BACKWARD_EXPLORER,), C.NEST, S.FORWARD_EXPLORER, E.NONE),
+    (MEMBERS, C.ALONE, S.LOST_ROBOTS, E.LOSE),
     (MEMBERS, C.MERGE, S.BACKWARD_EXPLORER, E.UNCHAIN),
     (MEMBERS, C.LEAVE, S.BACKWARD_EXPLORER, E.UNCHAIN),
     (MEMBERS, C.NEXT, S.CHAIN_NOT_LAST, E.NONE),
@@ -137,9 +141,9 @@ def wrap_angle(angle):
   return jnp.arctan2(jnp.sin(angle), jnp.cos(angle))
 
 
-def conditions(ctrl: Controller, objects: Objects, u, p_expl_chain, p_chain_expl,
-               params: Params):
-  """(len(Cond),) bool for one robot: its registers (scalars) and perception (n_obj,)."""
+def conditions(ctrl: Controller, objects: Objects, u, knobs: Knobs, params: Params):
+  """(len(Cond),) bool for one robot: its registers (scalars), perception (n_obj,) and the
+  trial's knobs (scalars)."""
   seen, colour = objects.seen, objects.colour
   member = seen & is_chain_member_colour(colour)
   robot = seen & is_robot_colour(colour)
@@ -153,31 +157,36 @@ def conditions(ctrl: Controller, objects: Objects, u, p_expl_chain, p_chain_expl
   body_gap = objects.dist - params.r_sbot
   clockwise = wrap_angle(objects.bearing - objects.bearing[prev]) < 0
   merge = prev_seen & (same & (body_gap < params.d_merge) & clockwise).any()
-  only_prev = prev_seen & jnp.all(~seen | prev_mask)
+  nothing_else = jnp.all(~seen | prev_mask)
+  sees_next = (seen & (colour == next_colour)).any()
+  sees = lambda c: (seen & (colour == c)).any()  # noqa: E731
+  may_leave = jnp.stack([prev_seen & nothing_else, nothing_else,
+                         ~sees_next & ~sees(Colour.EXPLORER) & ~sees(Colour.PREY)])
+  give_up = jnp.stack([(n_members > 1) | ~prev_seen, ~prev_seen])
 
   values = {
       C.NO_MEMBER_NO_ROBOT: ~any_member & ~any_robot,
       C.NO_MEMBER_ROBOT: ~any_member & any_robot,
-      C.JOIN: (n_members == 1) & (u < p_expl_chain),
-      C.GIVE_UP: (n_members > 1) | ~prev_seen,
+      C.JOIN: (n_members == 1) & (u < knobs.p_expl_chain),
+      C.GIVE_UP: give_up[knobs.joiner_give_up],
       C.REACHED: prev_seen & (objects.dist[prev] >= params.d_chain),
-      C.NEST: (seen & (colour == Colour.NEST)).any(),
+      C.NEST: sees(Colour.NEST),
       C.MERGE: merge,
-      C.LEAVE: (u < p_chain_expl) & only_prev,
-      C.NEXT: (seen & (colour == next_colour)).any(),
-      C.NO_NEXT: ~(seen & (colour == next_colour)).any(),
+      C.LEAVE: (u < knobs.p_chain_expl) & may_leave[knobs.leave_rule],
+      C.NEXT: sees_next,
+      C.NO_NEXT: ~sees_next,
       C.MEMBER: any_member,
+      C.ALONE: ~any_member & ~any_robot & (knobs.member_alone == MEMBER_ALONE.index("lost")),
   }
   return jnp.stack([values[c] for c in Cond])
 
 
-def transition(ctrl: Controller, objects: Objects, u, p_expl_chain, p_chain_expl, step,
-               params: Params):
-  """One robot's transition (scalars in ``ctrl``; ``objects`` arrays (n_obj,)).
+def transition(ctrl: Controller, objects: Objects, u, knobs: Knobs, step, params: Params):
+  """One robot's transition (scalars in ``ctrl`` and ``knobs``; ``objects`` arrays (n_obj,)).
 
   Returns the new registers and the index of the table row that fired (-1: none).
   """
-  cond = conditions(ctrl, objects, u, p_expl_chain, p_chain_expl, params)
+  cond = conditions(ctrl, objects, u, knobs, params)
   fires = jnp.asarray(TABLE_FROM)[:, mode(ctrl)] & cond[jnp.asarray(TABLE_COND)]
   row = jnp.argmax(fires)
   fired = fires.any()
@@ -190,9 +199,11 @@ def transition(ctrl: Controller, objects: Objects, u, p_expl_chain, p_chain_expl
   joined_member = jnp.argmax(member)  # the one chain-member perceived when JOIN fires
   joins = effect == Effect.JOIN
   colour = jnp.where(joins, successor(objects.colour[joined_member]), ctrl.colour)
+  unchains = (effect == Effect.UNCHAIN) | (effect == Effect.LOSE)
   positioned = jnp.where(effect == Effect.POSITION, True,
-                         jnp.where((effect == Effect.UNCHAIN) | joins, False, ctrl.positioned))
-  saved = jnp.where(effect == Effect.SAVE, ctrl.state, ctrl.saved)
+                         jnp.where(unchains | joins, False, ctrl.positioned))
+  saved = jnp.where(effect == Effect.SAVE, ctrl.state,
+                    jnp.where(effect == Effect.LOSE, State.BACKWARD_EXPLORER, ctrl.saved))
   new = Controller(state=state.astype(jnp.int32), colour=colour.astype(jnp.int32),
                    positioned=positioned, saved=saved.astype(jnp.int32),
                    anchor=jnp.where(joins, joined_member, ctrl.anchor).astype(jnp.int32),

@@ -44,13 +44,23 @@ def n_chains(ctrl: Controller, objects: Objects):
   return (lit(ctrl) & (led_colour(ctrl) == Colour.BLUE) & objects.seen[:, n]).sum()
 
 
+def farthest(mask, centre, nest_centre):
+  """Largest centre distance from the nest to a robot within ``mask`` (n,) (0 when none)."""
+  dist = jnp.linalg.norm(centre - nest_centre, axis=-1)
+  return jnp.max(jnp.where(mask, dist, 0.0))
+
+
 def max_distance(ctrl: Controller, objects: Objects, centre, nest_centre):
   """Largest centre distance from the nest to a connected chain-member (0 when none)."""
-  dist = jnp.linalg.norm(centre - nest_centre, axis=-1)
-  return jnp.max(jnp.where(connected_members(ctrl, objects), dist, 0.0))
+  return farthest(connected_members(ctrl, objects), centre, nest_centre)
+
+
+def sees_prey(connected, objects: Objects):
+  """Some connected chain-member (mask (n,)) perceives the prey."""
+  n = connected.shape[0]
+  return (connected & objects.seen[:, n + 1]).any()
 
 
 def goal_reached(ctrl: Controller, objects: Objects):
   """Some connected chain-member perceives the prey."""
-  n = ctrl.state.shape[0]
-  return (connected_members(ctrl, objects) & objects.seen[:, n + 1]).any()
+  return sees_prey(connected_members(ctrl, objects), objects)

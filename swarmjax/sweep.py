@@ -25,7 +25,8 @@ import pandas as pd
 
 from swarmjax import config as cfg
 from swarmjax.batch import compiled_batch, outcome_frame, validate_batch
-from swarmjax.config import Params, Physics, Setup
+from swarmjax.knobs import knobs
+from swarmjax.config import Model, Params, Physics, Setup
 from swarmjax.summary import summarize
 
 EXPERIMENTS = ("chain_formation", "goal_search")
@@ -67,6 +68,7 @@ class SweepConfig:
   grid: tuple = cfg.GRID_PROBABILITIES
   params: Params = Params()
   physics: Physics = Physics()
+  model: Model = Model()
 
   def __post_init__(self):
     for name in ("experiments", "strategies", "robots", "prey_distances_cm", "seeds", "grid"):
@@ -122,6 +124,7 @@ class SweepConfig:
     d = dataclasses.asdict(self)
     d["params"] = dataclasses.asdict(self.params)
     d["physics"] = dataclasses.asdict(self.physics)
+    d["model"] = dataclasses.asdict(self.model)
     return json.loads(json.dumps(d))  # tuples -> lists, as read back
 
   @classmethod
@@ -130,7 +133,9 @@ class SweepConfig:
     physics = dict(d.pop("physics"))
     physics = {k: tuple(v) if isinstance(v, list) else v for k, v in physics.items()}
     physics.setdefault("matmul_precision", "default")  # what tables made before the field used
-    return cls(params=Params(**d.pop("params")), physics=Physics(**physics),
+    # Configs recorded before the model's readings were options used the first grid's.
+    model = Model(**d.pop("model", dataclasses.asdict(Model.v1())))
+    return cls(params=Params(**d.pop("params")), physics=Physics(**physics), model=model,
                **{k: tuple(v) if isinstance(v, list) else v for k, v in d.items()})
 
 
@@ -438,7 +443,8 @@ def _run_setup(spec, config, trials, out_dir, chunk, devices, shard, replicate, 
       seeds, p_ec, p_ce = validate_batch(setup, config.params, padded["seed"].to_numpy(),
                                          padded["p_expl_chain"].to_numpy(),
                                          padded["p_chain_expl"].to_numpy(), config.steps)
-      args = [jax.device_put(x, shard) for x in (seeds, p_ec, p_ce)]
+      args = [jax.device_put(x, shard) for x in
+              (seeds, knobs(spec.strategy, config.model, p_ec, p_ce))]
       if compiled is None:
         t0 = time.perf_counter()
         compiled = fn.lower(mjx_model, *args).compile()

@@ -18,7 +18,9 @@ from swarmjax import metrics, world
 from swarmjax.behaviours import behaviour, wheel_speeds
 from swarmjax.codes import Colour, N_COLOURS, N_STATES
 from swarmjax.config import Params, Physics, Setup
-from swarmjax.controller import Controller, initial_controller, led_colour, transition
+from swarmjax.controller import TABLE_COND, Cond, Controller, initial_controller, led_colour, \
+  lit, transition
+from swarmjax.knobs import Knobs
 from swarmjax.perception import Objects, Scene, add_camera_noise, add_proximity_noise, \
   camera, proximity
 
@@ -68,11 +70,17 @@ class Trace(NamedTuple):
 
 
 class Outcome(NamedTuple):
-  """Per-trial results (scalars; state_counts (N_STATES,)), at the end unless said otherwise.
+  """Per-trial results (scalars unless said), at the end unless said otherwise.
 
-  chain_length: members of the longest connected chain; completion_time: first time (s) a
-  connected member saw the prey, the horizon when never; max_penetration: deepest overlap of
-  two bodies over the whole trial (m).
+  chain_length: members of the longest connected chain; max_distance: nest centre to the
+  farthest connected member (m), max_distance_any: to the farthest lit member, connected or not;
+  completion_time: first time (s) a connected member saw the prey, the horizon when never;
+  max_penetration: deepest overlap of two bodies over the whole trial (m); state_counts
+  (N_STATES,): robots per state at the end. Diagnostics over the whole trial: state_time
+  (N_STATES,) fraction of robot-time spent in each state; lit_mean, connected_mean: lit and
+  connected members, averaged over the steps; link_breaks: times a connected member lost its
+  connection while staying lit; transitions (len(Cond),): state changes by the condition that
+  fired them.
   """
 
   n_chains: jax.Array
@@ -84,6 +92,36 @@ class Outcome(NamedTuple):
   nan: jax.Array
   placement_failed: jax.Array
   state_counts: jax.Array
+  max_distance_any: jax.Array
+  n_lit: jax.Array
+  n_connected: jax.Array
+  state_time: jax.Array
+  lit_mean: jax.Array
+  connected_mean: jax.Array
+  link_breaks: jax.Array
+  transitions: jax.Array
+
+
+class Carry(NamedTuple):
+  """What the rollout's scan carries from one control step to the next (one trial).
+
+  data: MJX data; ctrl: Controller (n,); success_step: first step a connected member saw the
+  prey (-1 none); min_gap: smallest body gap so far (m); nan: a NaN appeared; connected (n,):
+  connected members at the previous step; tallies of the diagnostics (see Outcome): state_steps
+  (N_STATES,), lit_steps, connected_steps, link_breaks, transitions (len(Cond),).
+  """
+
+  data: object
+  ctrl: Controller
+  success_step: jax.Array
+  min_gap: jax.Array
+  nan: jax.Array
+  connected: jax.Array
+  state_steps: jax.Array
+  lit_steps: jax.Array
+  connected_steps: jax.Array
+  link_breaks: jax.Array
+  transitions: jax.Array
 
 
 def place_robots(key, w: World):
@@ -134,8 +172,8 @@ def observe(pose, scene: Scene, w: World) -> Objects:
                                                       w.params)
 
 
-def control(ctrl: Controller, pose, truth: Objects, scene: Scene, key, p_expl_chain,
-            p_chain_expl, step, strategy: str, w: World):
+def control(ctrl: Controller, pose, truth: Objects, scene: Scene, key, knobs: Knobs, step,
+            w: World):
   """Perception noise, transition and behaviour of every robot for one control step.
 
   Returns (new controller, fired table rows (n,), wheel speeds (n, 2)).
@@ -145,11 +183,10 @@ def control(ctrl: Controller, pose, truth: Objects, scene: Scene, key, p_expl_ch
 
   def one_robot(index, pose_i, truth_i, ctrl_i, key_i):
     k_cam, k_prox, k_u = jax.random.split(key_i, 3)
-    seen_i = add_camera_noise(k_cam, truth_i, palette, p)
+    perceived = add_camera_noise(k_cam, truth_i, palette, p)
     activation = add_proximity_noise(k_prox, proximity(index, pose_i, scene, p), p)
-    new, row = transition(ctrl_i, seen_i, decision_draw(k_u), p_expl_chain, p_chain_expl, step,
-                          p)
-    wheels = wheel_speeds(behaviour(new, seen_i, activation, strategy, p))
+    new, row = transition(ctrl_i, perceived, decision_draw(k_u), knobs, step, p)
+    wheels = wheel_speeds(behaviour(new, perceived, activation, knobs, p))
     return new, row, wheels
 
   return jax.vmap(one_robot)(jnp.arange(w.n_robots), pose, truth, ctrl,
@@ -182,10 +219,55 @@ def decision_draws(seed, n_steps: int, n_robots: int):
   return jax.vmap(at)(jnp.arange(n_steps))
 
 
-def rollout(mjx_model, seed, p_expl_chain, p_chain_expl, w: World, n_steps: int,
-            record: bool = False, start: Optional[tuple] = None):
+def initial_carry(mjx_model, pose0, ctrl0) -> Carry:
+  n = pose0.shape[0]
+  zero = jnp.asarray(0, jnp.int32)
+  return Carry(data=world.initial_data(mjx_model, pose0), ctrl=ctrl0,
+               success_step=jnp.asarray(-1, jnp.int32),
+               min_gap=jnp.asarray(jnp.inf, pose0.dtype), nan=jnp.asarray(False),
+               connected=jnp.zeros(n, bool), state_steps=jnp.zeros(N_STATES, jnp.int32),
+               lit_steps=zero, connected_steps=zero, link_breaks=zero,
+               transitions=jnp.zeros(len(Cond), jnp.int32))
+
+
+def step(carry: Carry, t, mjx_model, run_key, knobs: Knobs, w: World, record: bool):
+  """One control step of one trial: perceive, transition, behave, actuate, integrate; returns
+  (next carry, Trace of the step or None)."""
+  data, ctrl = carry.data, carry.ctrl
+  pose = world.pose(data)
+  scene = make_scene(pose, ctrl, w)
+  truth = observe(pose, scene, w)
+  connected = metrics.connected_members(ctrl, truth)
+  if w.setup.has_prey:
+    reached = metrics.sees_prey(connected, truth) & (carry.success_step < 0)
+    success_step = jnp.where(reached, t, carry.success_step)
+  else:
+    success_step = carry.success_step
+  new_ctrl, rows, wheels = control(ctrl, pose, truth, scene, jax.random.fold_in(run_key, t),
+                                   knobs, t, w)
+  data, gap = world.physics_step(mjx_model, data, wheels, w.params, w.physics)
+  nan = carry.nan | jnp.isnan(data.qpos).any() | jnp.isnan(data.qvel).any()
+  is_lit = lit(ctrl)
+  changed = (new_ctrl.state != ctrl.state) | (new_ctrl.positioned != ctrl.positioned)
+  fired_cond = jnp.where(changed & (rows >= 0), jnp.asarray(TABLE_COND)[rows], -1)
+  new = Carry(
+      data=data, ctrl=new_ctrl, success_step=success_step,
+      min_gap=jnp.minimum(carry.min_gap, gap), nan=nan, connected=connected,
+      state_steps=carry.state_steps + (ctrl.state[:, None] == jnp.arange(N_STATES)).sum(0),
+      lit_steps=carry.lit_steps + is_lit.sum(),
+      connected_steps=carry.connected_steps + connected.sum(),
+      link_breaks=carry.link_breaks + (carry.connected & ~connected & is_lit).sum(),
+      transitions=carry.transitions + (fired_cond[:, None] == jnp.arange(len(Cond))).sum(0))
+  trace = Trace(pose=pose, ctrl=ctrl, row=rows, wheels=wheels, min_gap=gap,
+                seen=truth.seen) if record else None
+  return new, trace
+
+
+def rollout(mjx_model, seed, knobs: Knobs, w: World, n_steps: int, record: bool = False,
+            start: Optional[tuple] = None):
   """Simulates one trial for ``n_steps`` control steps. Returns (Outcome, Trace or None).
 
+  ``knobs``: the trial's probabilities, strategy terms and model codes (scalars).
   ``start``: optional (pose (n, 3), Controller) replacing the random placement and the all-
   forward-explorer start, for scripted scenarios; the seed still drives every random draw.
   """
@@ -196,44 +278,40 @@ def rollout(mjx_model, seed, p_expl_chain, p_chain_expl, w: World, n_steps: int,
     ctrl0 = initial_controller(w.n_robots)
   else:
     pose0, ctrl0, placement_failed = jnp.asarray(start[0]), start[1], jnp.asarray(False)
-  data0 = world.initial_data(mjx_model, pose0)
   nest_centre = jnp.asarray(world.nest_position(), pose0.dtype)
 
-  def step(carry, t):
-    data, ctrl, success_step, min_gap, nan = carry
-    pose = world.pose(data)
-    scene = make_scene(pose, ctrl, w)
-    truth = observe(pose, scene, w)
-    reached = metrics.goal_reached(ctrl, truth) & (success_step < 0) if w.setup.has_prey \
-      else jnp.asarray(False)
-    success_step = jnp.where(reached, t, success_step)
-    new_ctrl, rows, wheels = control(ctrl, pose, truth, scene, jax.random.fold_in(run_key, t),
-                                     p_expl_chain, p_chain_expl, t, w.setup.strategy, w)
-    data, gap = world.physics_step(mjx_model, data, wheels, p, w.physics)
-    nan = nan | jnp.isnan(data.qpos).any() | jnp.isnan(data.qvel).any()
-    trace = Trace(pose=pose, ctrl=ctrl, row=rows, wheels=wheels, min_gap=gap,
-                  seen=truth.seen) if record else None
-    return (data, new_ctrl, success_step, jnp.minimum(min_gap, gap), nan), trace
+  def scan_step(carry, t):
+    return step(carry, t, mjx_model, run_key, knobs, w, record)
 
-  init = (data0, ctrl0, jnp.asarray(-1, jnp.int32),
-          jnp.asarray(jnp.inf, pose0.dtype), jnp.asarray(False))
-  (data, ctrl, success_step, min_gap, nan), trace = jax.lax.scan(
-      step, init, jnp.arange(n_steps, dtype=jnp.int32))
+  end, trace = jax.lax.scan(scan_step, initial_carry(mjx_model, pose0, ctrl0),
+                            jnp.arange(n_steps, dtype=jnp.int32))
 
-  pose = world.pose(data)
+  ctrl = end.ctrl
+  pose = world.pose(end.data)
   truth = observe(pose, make_scene(pose, ctrl, w), w)
+  connected = metrics.connected_members(ctrl, truth)
+  success_step = end.success_step
   if w.setup.has_prey:
-    reached = metrics.goal_reached(ctrl, truth) & (success_step < 0)
+    reached = metrics.sees_prey(connected, truth) & (success_step < 0)
     success_step = jnp.where(reached, n_steps, success_step)
   success = success_step >= 0
+  robot_steps = n_steps * w.n_robots
   outcome = Outcome(
       n_chains=metrics.n_chains(ctrl, truth).astype(jnp.int32),
       max_distance=metrics.max_distance(ctrl, truth, pose[:, :2], nest_centre),
       chain_length=metrics.chain_depth(ctrl, truth).max(),
       success=success,
       completion_time=jnp.where(success, success_step, n_steps) * p.t_control,
-      max_penetration=jnp.maximum(-min_gap, 0.0),
-      nan=nan,
+      max_penetration=jnp.maximum(-end.min_gap, 0.0),
+      nan=end.nan,
       placement_failed=placement_failed,
-      state_counts=(ctrl.state[:, None] == jnp.arange(N_STATES)[None]).sum(0).astype(jnp.int32))
+      state_counts=(ctrl.state[:, None] == jnp.arange(N_STATES)[None]).sum(0).astype(jnp.int32),
+      max_distance_any=metrics.farthest(lit(ctrl), pose[:, :2], nest_centre),
+      n_lit=lit(ctrl).sum().astype(jnp.int32),
+      n_connected=connected.sum().astype(jnp.int32),
+      state_time=end.state_steps / robot_steps,
+      lit_mean=end.lit_steps / n_steps,
+      connected_mean=end.connected_steps / n_steps,
+      link_breaks=end.link_breaks,
+      transitions=end.transitions)
   return outcome, trace

@@ -5,7 +5,9 @@ import jax.numpy as jnp
 import numpy as np
 
 from swarmjax.codes import Colour, State
+from swarmjax.config import Model
 from swarmjax.controller import Controller
+from swarmjax.knobs import as_jax, knobs, one
 from swarmjax.perception import Objects
 
 N_OBJ = 8  # room for six robots, the nest (index 6) and the prey (index 7)
@@ -42,3 +44,8 @@ def member(colour, state=State.CHAIN_LAST) -> Controller:
   """A positioned (lit) chain-member; with a non-chain ``state``, an unlit robot."""
   return robot(state=state, colour=colour, positioned=state in (State.CHAIN_LAST,
                                                                  State.CHAIN_NOT_LAST))
+
+
+def knob(p_ec=0.1, p_ce=0.1, strategy="aligning", **model):
+  """One trial's knobs: the probabilities, a strategy and Model readings (defaults otherwise)."""
+  return as_jax(one(knobs(strategy, Model(**model), [p_ec], [p_ce]), 0))

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from scenes import NEST, objects, robot
+from scenes import NEST, knob, objects, robot
 from swarmjax.behaviours import behaviour, choose_member, wheel_speeds
 from swarmjax.codes import Colour, State
 from swarmjax.config import Params
@@ -28,7 +28,7 @@ def f_mp(a):  # eq. 3.2
 
 
 def force(ctrl, seen, activation=QUIET, strategy="aligning"):
-  return np.asarray(behaviour(ctrl, seen, activation, strategy, P))
+  return np.asarray(behaviour(ctrl, seen, activation, knob(strategy=strategy), P))
 
 
 def test_adjust_distance_attracts_when_far_repels_when_near():

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from scenes import NEST, PREY, member, objects, robot
+from scenes import NEST, PREY, knob, member, objects, robot
 from swarmjax.codes import Colour, State
 from swarmjax.config import Params
 from swarmjax.controller import TABLE_ROWS, transition
@@ -15,9 +15,8 @@ CL, CNL = State.CHAIN_LAST, State.CHAIN_NOT_LAST
 LC, LR = State.LOST_CHAIN, State.LOST_ROBOTS
 
 
-def step(ctrl, seen, u=0.5, p_ec=0.1, p_ce=0.1):
-  new, _ = transition(ctrl, seen, np.float32(u), np.float32(p_ec), np.float32(p_ce),
-                      np.int32(7), P)
+def step(ctrl, seen, u=0.5, p_ec=0.1, p_ce=0.1, **model):
+  new, _ = transition(ctrl, seen, np.float32(u), knob(p_ec, p_ce, **model), np.int32(7), P)
   return new
 
 

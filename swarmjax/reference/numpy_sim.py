@@ -19,7 +19,7 @@ from typing import Optional
 import numpy as np
 
 from swarmjax.codes import Colour, State
-from swarmjax.config import Params, Physics, Setup
+from swarmjax.config import STRATEGY_TERMS, Model, Params, Physics, Setup
 from swarmjax.world import build_mjcf, nest_position, prey_position
 
 with contextlib.redirect_stdout(io.StringIO()):
@@ -77,8 +77,11 @@ class ReferenceTrial:
   """One trial. ``pose``: (n, 3) start; ``draws``: optional (T, n) decision draws."""
 
   def __init__(self, setup: Setup, params: Params, physics: Physics, pose, seed: int = 0,
-               p_expl_chain: float = 0.01, p_chain_expl: float = 0.001, draws=None):
+               p_expl_chain: float = 0.01, p_chain_expl: float = 0.001, draws=None,
+               model: Model = Model()):
     self.setup, self.p, self.physics = setup, params, reference_physics(physics)
+    self.options = model
+    self.terms = STRATEGY_TERMS[setup.strategy]
     self.model = mujoco.MjModel.from_xml_string(build_mjcf(setup, params, self.physics))
     self.data = mujoco.MjData(self.model)
     self.data.qpos[:] = np.asarray(pose, float).reshape(-1)
@@ -184,20 +187,31 @@ class ReferenceTrial:
         robot.state = FE
     elif state == CL and not robot.positioned:
       previous = self.closest(self.previous_candidates(robot, seen))
-      if len(members) > 1 or previous is None:
+      crowded = len(members) > 1 and self.options.joiner_give_up == "crowded_or_lost"
+      if crowded or previous is None:
         robot.state = FE
       elif previous.dist >= p.d_chain:
         robot.positioned = True
     elif state in (CL, CNL):
+      if (self.options.member_alone == "lost" and not members and not robots):
+        robot.state, robot.positioned, robot.saved = LR, False, BE
+        return
       candidates = self.previous_candidates(robot, seen)
       previous = self.closest(candidates)
       merge = previous is not None and any(
           o.colour == robot.colour and o.dist - p.r_sbot < p.d_merge
           and _wrap(o.bearing - previous.bearing) < 0 for o in seen)
-      only_previous = previous is not None and all(o in candidates for o in seen)
-      if merge or (u < self.p_ce and only_previous):
+      nothing_else = all(o in candidates for o in seen)
+      sees = lambda colour: any(o.colour == colour for o in seen)  # noqa: E731
+      may_leave = {
+          "only_previous": previous is not None and nothing_else,
+          "nothing_else": nothing_else,
+          "tail_no_explorer": not (sees(NEXT[robot.colour]) or sees(Colour.EXPLORER)
+                                   or sees(Colour.PREY)),
+      }[self.options.leave_rule]
+      if merge or (u < self.p_ce and may_leave):
         robot.state, robot.positioned = BE, False
-      elif any(o.colour == NEXT[robot.colour] for o in seen):
+      elif sees(NEXT[robot.colour]):
         robot.state = CNL
       else:
         robot.state = CL
@@ -209,7 +223,7 @@ class ReferenceTrial:
       else:
         robot.state = LR
 
-  def behaviour(self, robot, seen, activation, strategy):
+  def behaviour(self, robot, seen, activation):
     """Summed motor-schema vector (2,) for the robot's (new) state."""
     p = self.p
     e = lambda a: np.array([math.cos(a), math.sin(a)])  # noqa: E731
@@ -238,18 +252,16 @@ class ReferenceTrial:
         return np.zeros(2)
       if not robot.positioned:
         return p.g_ad * adjust(previous, p.d_chain) + p.g_ac * avoid
-      if strategy == "static":
-        return np.zeros(2)
-      force = p.g_ad * adjust(previous, p.d_chain) + p.g_ac * avoid
+      t = self.terms
+      force = t["adjust"] * p.g_ad * adjust(previous, p.d_chain) + t["avoid"] * p.g_ac * avoid
       following = self.closest([o for o in seen if o.colour == NEXT[robot.colour]])
       if following is not None:
-        force = force + p.g_al * (e(previous.bearing) + e(following.bearing))
+        force = force + t["align"] * p.g_al * (e(previous.bearing) + e(following.bearing))
       same = self.closest([o for o in seen if o.colour == robot.colour])
       if same is not None:
-        force = force + p.g_me * (p.d_camera - same.dist) / p.d_camera * e(same.bearing)
-      if (strategy == "moving" and state == CL
-          and not any(o.colour == Colour.EXPLORER for o in seen)):
-        force = force + p.g_mp_last * perpendicular(previous)
+        force = force + t["merge"] * p.g_me * (p.d_camera - same.dist) / p.d_camera * e(same.bearing)
+      if state == CL and not any(o.colour == Colour.EXPLORER for o in seen):
+        force = force + t["lead"] * p.g_mp_last * perpendicular(previous)
       return force
     if state == LC:
       robots = [o for o in seen if o.colour in (Colour.EXPLORER, *CHAIN_COLOURS)]
@@ -280,8 +292,7 @@ class ReferenceTrial:
     for i, robot in enumerate(self.robots):
       u = self.draws[self.t, i] if self.draws is not None else self.rng.uniform()
       self.transition(i, robot, views[i], u)
-      wheels[i] = self.wheels(self.behaviour(robot, views[i], activations[i],
-                                             self.setup.strategy))
+      wheels[i] = self.wheels(self.behaviour(robot, views[i], activations[i]))
     forward = self.p.v_max * wheels.mean(1)
     yaw = self.p.v_max * (wheels[:, 1] - wheels[:, 0]) / self.p.wheel_separation
     self.data.ctrl[:] = np.stack([forward, np.zeros(n), yaw], -1).ravel()

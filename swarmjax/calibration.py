@@ -1,0 +1,477 @@
+"""Calibration: the chain-formation design at reduced size, run for several model variants at
+once and scored claim by claim against what the thesis reports (docs/calibration.md).
+
+A *variant* is a named record: a ``Model`` (readings, which travel as data: any number of them
+share one compiled program) and overrides of ``Params`` (which shape the program: one compile
+per distinct set). ``run_calibration`` runs every variant over strategies x robot counts x the
+probability grid x seeds, in resumable chunks; ``score`` turns one variant's trials into the
+table of claims C1-C7 and D1-D8, each with its measured value, standard error and verdict; the
+explorer's circle time around the nest (B1) comes from a scripted scene, ``explorer_circle``.
+"""
+
+import dataclasses
+import json
+import math
+import os
+import time
+from typing import Callable, Optional
+
+import numpy as np
+import pandas as pd
+
+from swarmjax import config as cfg
+from swarmjax.config import Model, Params, Physics
+
+CM = 100.0
+
+
+@dataclasses.dataclass(frozen=True)
+class Variant:
+  """A model variant: readings and parameter overrides (name -> value), with a label."""
+
+  name: str
+  model: Model = Model()
+  params: tuple = ()  # ((field, value), ...), applied to the calibration's base Params
+
+  def apply(self, base: Params) -> Params:
+    return dataclasses.replace(base, **dict(self.params))
+
+  def to_json(self) -> dict:
+    return {"name": self.name, "model": dataclasses.asdict(self.model),
+            "params": dict(self.params)}
+
+
+def one_at_a_time(base: Variant) -> list:
+  """``base`` and, for every model reading and each calibrated parameter, ``base`` with that
+  one thing changed (every other choice of a reading, and the listed parameter values)."""
+  out = [base]
+  for name, choices in cfg.CHOICES.items():
+    for choice in choices:
+      if choice != getattr(base.model, name):
+        out.append(dataclasses.replace(
+            base, name=f"{name}={choice}", model=dataclasses.replace(base.model, **{name: choice})))
+  for field, values in SENSITIVITY_PARAMS.items():
+    for value in values:
+      params = dict(base.params)
+      if params.get(field, getattr(Params(), field)) != value:
+        params[field] = value
+        out.append(dataclasses.replace(base, name=f"{field}={value:g}",
+                                       params=tuple(sorted(params.items()))))
+  return out
+
+
+# Parameters the thesis leaves open or contradicts (docs/calibration.md), and values to try.
+SENSITIVITY_PARAMS = {
+    "v_max": (0.15,),  # B1 against Table 3.3's 7.5 cm/s
+    "camera_colour_noise": (0.0, 0.001),  # "some noise"
+    "camera_distance_noise": (0.0,),
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class CalibrationConfig:
+  """The chain-formation design at reduced size: every variant x strategy x robot count x
+  grid pair x seed, ``steps`` control steps each."""
+
+  variants: tuple
+  strategies: tuple = cfg.STRATEGIES
+  robots: tuple = (5, 10)
+  grid: tuple = cfg.GRID_PROBABILITIES
+  seeds: tuple = tuple(range(20))
+  steps: int = 10_000
+  params: Params = Params()
+  physics: Physics = Physics()
+
+  def __post_init__(self):
+    names = [v.name for v in self.variants]
+    _require(names and len(set(names)) == len(names), "variants need distinct names")
+    _require(all(s in cfg.STRATEGIES for s in self.strategies), "unknown strategy")
+    cfg.check_probabilities("grid", self.grid)
+    _require(len(self.seeds) >= 2, "at least 2 seeds (standard errors)")
+    _require(isinstance(self.steps, int) and self.steps >= 1, "steps must be an int >= 1")
+    for v in self.variants:
+      params = v.apply(self.params)
+      self.physics.check(params)
+      for n in self.robots:
+        cfg.Setup(n, None).check(params)
+
+  def groups(self) -> dict:
+    """Variants grouped by the Params they run with (one compile per group and robot count)."""
+    out = {}
+    for v in self.variants:
+      out.setdefault(v.apply(self.params), []).append(v)
+    return out
+
+  def trials(self, variants) -> pd.DataFrame:
+    """Trial order of a group: variant, strategy, p_expl_chain, p_chain_expl, seed."""
+    g = np.asarray(self.grid, float)
+    rows = [(v.name, s, a, b, seed) for v in variants for s in self.strategies for a in g
+            for b in g for seed in self.seeds]
+    return pd.DataFrame(rows, columns=["variant", "strategy", "p_expl_chain", "p_chain_expl",
+                                       "seed"])
+
+  def to_json(self) -> dict:
+    return json.loads(json.dumps({
+        "variants": [v.to_json() for v in self.variants], "strategies": self.strategies,
+        "robots": self.robots, "grid": self.grid, "seeds": self.seeds, "steps": self.steps,
+        "params": dataclasses.asdict(self.params), "physics": dataclasses.asdict(self.physics)}))
+
+
+def run_calibration(config: CalibrationConfig, out_dir: str, chunk: Optional[int] = None,
+                    progress: Callable[[str], None] = print) -> pd.DataFrame:
+  """Runs (or resumes) every trial of ``config`` into ``out_dir``; returns all trials.
+
+  Chunks are written whole to ``out_dir/chunks``; a rerun skips those that exist. A folder made
+  with another config is refused.
+  """
+  import jax
+  import jax.numpy as jnp
+
+  from swarmjax.batch import compiled_batch, diagnostic_columns, validate_batch
+  from swarmjax.knobs import as_jax, knobs
+  from swarmjax.sweep import auto_chunk, git_commit
+  from swarmjax.trial import Outcome
+
+  os.makedirs(os.path.join(out_dir, "chunks"), exist_ok=True)
+  manifest = os.path.join(out_dir, "calibration.json")
+  if os.path.exists(manifest):
+    with open(manifest) as f:
+      _require(json.load(f)["config"] == config.to_json(),
+               f"{out_dir!r} holds a calibration with another config; use another folder")
+  else:
+    _write_json(manifest, {"config": config.to_json()})
+  commit, device = git_commit(), f"{jax.device_count()} x {jax.devices()[0].device_kind}"
+  by_name = {v.name: v for v in config.variants}
+  frames = []
+  for g, (params, variants) in enumerate(config.groups().items()):
+    trials = config.trials(variants)
+    for n in config.robots:
+      setup = cfg.Setup(n, None)
+      size = chunk or auto_chunk(n, params, 1)
+      n_chunks = math.ceil(len(trials) / size)
+      fn = compiled = None
+      for k in range(n_chunks):
+        path = os.path.join(out_dir, "chunks", f"g{g}-n{n}-{k:04d}.parquet")
+        if os.path.exists(path):
+          frames.append(pd.read_parquet(path))
+          continue
+        rows = trials.iloc[k * size:(k + 1) * size]
+        pad = size - len(rows)
+        padded = pd.concat([rows, rows.iloc[[-1] * pad]]) if pad else rows
+        seeds, p_ec, p_ce = validate_batch(setup, params, padded["seed"].to_numpy(),
+                                           padded["p_expl_chain"].to_numpy(),
+                                           padded["p_chain_expl"].to_numpy(), config.steps)
+        k_all = as_jax(knobs(list(padded["strategy"]),
+                             [by_name[v].model for v in padded["variant"]], p_ec, p_ce))
+        if fn is None:
+          mjx_model, fn = compiled_batch(setup, params, config.physics, config.steps)
+          t0 = time.perf_counter()
+          compiled = fn.lower(mjx_model, jnp.asarray(seeds), k_all).compile()
+          progress(f"compiled {n} robots, group {g} in {time.perf_counter() - t0:.1f} s")
+        t0 = time.perf_counter()
+        outcome, _ = compiled(mjx_model, jnp.asarray(seeds), k_all)
+        outcome = Outcome(*(np.asarray(x)[:len(rows)] for x in outcome))
+        seconds = time.perf_counter() - t0
+        frame = rows.reset_index(drop=True).assign(
+            n_robots=n, n_chains=outcome.n_chains, max_distance_m=outcome.max_distance,
+            chain_length=outcome.chain_length, nan=outcome.nan,
+            max_penetration_m=outcome.max_penetration, **diagnostic_columns(outcome),
+            device=device, commit=commit)
+        frame.to_parquet(path + ".tmp", index=False)
+        os.replace(path + ".tmp", path)
+        frames.append(frame)
+        progress(f"{n} robots, group {g}: chunk {k + 1}/{n_chunks}, {len(rows)} trials in "
+                 f"{seconds:.1f} s ({len(rows) / seconds:.1f} trials/s)")
+  return pd.concat(frames, ignore_index=True)
+
+
+# --- scoring --------------------------------------------------------------------------------
+MEASURES = {"connected": "max_distance_m", "any_lit": "max_distance_any_m"}
+
+
+def cell_table(trials: pd.DataFrame, measure: str = "connected") -> pd.DataFrame:
+  """Per (strategy, n_robots, p_expl_chain, p_chain_expl): mean, sd and SE of the number of
+  chains and of the distance (cm, by ``measure``: MEASURES) over seeds."""
+  t = trials.assign(distance_cm=trials[MEASURES[measure]] * CM)
+  g = t.groupby(["strategy", "n_robots", "p_expl_chain", "p_chain_expl"])
+  out = g.agg(chains=("n_chains", "mean"), chains_sd=("n_chains", "std"),
+              distance=("distance_cm", "mean"), distance_sd=("distance_cm", "std"),
+              n=("seed", "size")).reset_index()
+  out["chains_se"] = out["chains_sd"] / np.sqrt(out["n"])
+  out["distance_se"] = out["distance_sd"] / np.sqrt(out["n"])
+  return out
+
+
+def _grid(cells, strategy, n, column="distance"):
+  """(10, 10) array over (p_expl_chain rows, p_chain_expl columns), sorted ascending."""
+  sub = cells[(cells.strategy == strategy) & (cells.n_robots == n)]
+  return sub.pivot(index="p_expl_chain", columns="p_chain_expl", values=column)
+
+
+def _spearman(x, y) -> float:
+  return float(pd.Series(x).rank().corr(pd.Series(y).rank()))
+
+
+def _fraction(mask) -> tuple:
+  """(fraction, binomial SE) of a boolean array."""
+  f = float(np.mean(mask))
+  return f, math.sqrt(f * (1 - f) / max(np.size(mask), 1))
+
+
+@dataclasses.dataclass(frozen=True)
+class Claim:
+  """One checkable claim: id, what the thesis reports, how it is tested here, the test."""
+
+  id: str
+  thesis: str
+  test: str
+  fn: Callable  # cells -> (value, se, detail, holds)
+
+
+def _c1(c):
+  sub = c[c.strategy.isin(["static", "aligning"])]
+  value, se = _fraction((sub.chains >= 0.5) & (sub.chains <= 3.5))
+  return value, se, f"cell means {sub.chains.min():.2f}-{sub.chains.max():.2f}", value >= 0.95
+
+
+def _c2(c):
+  a, b = (c[c.strategy == s].sort_values(["n_robots", "p_expl_chain", "p_chain_expl"])
+          for s in ("static", "aligning"))
+  diff = np.abs(a.chains.to_numpy() - b.chains.to_numpy())
+  se = math.sqrt(float((a.chains_se.to_numpy()**2 + b.chains_se.to_numpy()**2).sum())) / len(diff)
+  return float(diff.mean()), se, "mean |static - aligning| over cells", diff.mean() <= 0.5
+
+
+def _c3(c):
+  values, details, ok = [], [], True
+  for s in ("static", "aligning"):
+    g = _grid(c, s, 5, "chains")
+    corner = g.loc[g.index >= 0.5, g.columns <= 0.002].to_numpy()
+    values.append(corner.mean())
+    top = np.unravel_index(np.nanargmax(g.to_numpy()), g.shape)
+    details.append(f"{s}: max {g.to_numpy().max():.2f} at P e->c {g.index[top[0]]:g}, "
+                   f"P c->e {g.columns[top[1]]:g}")
+    ok &= bool(corner.mean() >= g.to_numpy().max() - 0.3 and 2.3 <= corner.mean() <= 3.7)
+  se = _se_of(c, ("static", "aligning"), 5, lambda p_ec, p_ce: (p_ec >= 0.5) & (p_ce <= 0.002))
+  return float(np.mean(values)), se, "; ".join(details), ok
+
+
+def _se_of(c, strategies, n, where, column="chains"):
+  sub = c[c.strategy.isin(strategies) & (c.n_robots == n)]
+  sub = sub[where(sub.p_expl_chain, sub.p_chain_expl)]
+  return float(np.sqrt((sub[f"{column}_se"]**2).sum()) / max(len(sub), 1))
+
+
+def _c4(c):
+  effects = {}
+  for label, rows in (("high", lambda p: p >= 0.2), ("low", lambda p: p <= 0.005)):
+    e = []
+    for s in ("static", "aligning"):
+      g = _grid(c, s, 5, "chains")
+      g = g.loc[rows(g.index)]
+      e.append(g.loc[:, g.columns <= 0.005].to_numpy().mean()
+               - g.loc[:, g.columns >= 0.2].to_numpy().mean())
+    effects[label] = float(np.mean(e))
+  ok = abs(effects["high"]) >= 0.5 and abs(effects["low"]) <= 0.5 * abs(effects["high"])
+  se = _se_of(c, ("static", "aligning"), 5, lambda a, b: (a >= 0.2) & ((b <= 0.005) | (b >= 0.2)))
+  return effects["high"], 2 * se, (f"chains at P c->e <= 0.005 minus >= 0.2: {effects['high']:.2f} "
+                                   f"where P e->c >= 0.2, {effects['low']:.2f} where <= 0.005"), ok
+
+
+def _c5(c):
+  five = c[(c.strategy == "moving") & (c.n_robots == 5)]
+  ten = c[(c.strategy == "moving") & (c.n_robots == 10)]
+  at_most_two, _ = _fraction(five.chains <= 2)
+  one, se = _fraction((five.chains >= 0.75) & (five.chains <= 1.25))
+  ten_in, _ = _fraction((ten.chains >= 0.75) & (ten.chains <= 2.25))
+  return one, se, (f"5 robots: {at_most_two:.0%} of cells <= 2, {one:.0%} within 1 +- 0.25; "
+                   f"10 robots: {ten_in:.0%} in [0.75, 2.25]"), \
+      at_most_two >= 0.9 and one >= 0.25 and ten_in >= 0.9
+
+
+def _c6(c):
+  sub = c[(c.strategy == "moving") & (c.n_robots == 5) & (c.p_expl_chain <= 0.005)
+          & (c.p_chain_expl <= 0.005)]
+  sd, mean = float(sub.chains_sd.mean()), float(sub.chains.mean())
+  se = float(sub.chains_sd.std(ddof=1) / math.sqrt(len(sub)))
+  return sd, se, f"mean {mean:.2f} chains over the 9 cells", sd <= 0.5 and 0.75 <= mean <= 1.25
+
+
+def _c7(c):
+  d, ses, top = [], [], 0.0
+  for s in ("static", "aligning"):
+    a, b = (c[(c.strategy == s) & (c.n_robots == n)] for n in (5, 10))
+    d.append(b.chains.mean() - a.chains.mean())
+    ses.append(math.sqrt((a.chains_se**2).sum() + (b.chains_se**2).sum()) / len(a))
+    top = max(top, float(b.chains.max()))
+  return float(np.mean(d)), float(np.mean(ses)), f"largest 10-robot cell {top:.2f}", \
+      float(np.mean(d)) <= 0.5 and top <= 3.7
+
+
+def _range(strategy, ranges):
+  def fn(c):
+    details, ok, worst, se = [], True, 0.0, 0.0
+    for n, (lo, hi) in ranges.items():
+      sub = c[(c.strategy == strategy) & (c.n_robots == n)]
+      low, high = float(sub.distance.min()), float(sub.distance.max())
+      err = max(abs(low - lo) / lo, abs(high - hi) / hi)
+      ok &= err <= 0.25
+      if err >= worst:
+        worst = err
+        se = float(sub.distance_se.loc[sub.distance.idxmax()])
+      details.append(f"{n} robots {low:.0f}-{high:.0f} cm (thesis {lo}-{hi})")
+    return worst, se / min(hi for _, hi in ranges.values()), "; ".join(details), ok
+  return fn
+
+
+def _d4(c):
+  rhos = []
+  for s in cfg.STRATEGIES:
+    for n in (5, 10):
+      sub = c[(c.strategy == s) & (c.n_robots == n)]
+      rhos += [_spearman(np.log(sub.p_expl_chain), sub.distance),
+               _spearman(np.log(sub.p_chain_expl), sub.distance)]
+  worst = max(rhos)
+  return worst, float("nan"), f"Spearman rho of distance with log P: {min(rhos):.2f} to " \
+      f"{worst:.2f} over 3 strategies x 2 sizes x 2 probabilities", worst < 0
+
+
+def _d5(c):
+  fractions, ses = [], []
+  for n in (5, 10):
+    static = _grid(c, "static", n).to_numpy()
+    for s in ("aligning", "moving"):
+      f, se = _fraction(_grid(c, s, n).to_numpy() > static)
+      fractions.append((f, se, f"{s} {n}: {f:.0%}"))
+  worst = min(fractions)
+  return worst[0], worst[1], ", ".join(x[2] for x in fractions), worst[0] >= 0.9
+
+
+def _d6(c):
+  ratios, wider, details = [], True, []
+  for n in (5, 10):
+    m, a = _grid(c, "moving", n).to_numpy(), _grid(c, "aligning", n).to_numpy()
+    ratios.append(m.mean() / a.mean())
+    level = 0.75 * a.max()
+    wider &= (m >= level).sum() >= (a >= level).sum()
+    details.append(f"{n} robots: moving/aligning {m.mean() / a.mean():.2f}, cells >= 0.75 x "
+                   f"aligning's best: moving {(m >= level).sum()}, aligning {(a >= level).sum()}")
+  se = _se_of(c, ("moving",), 10, lambda a, b: a > 0, "distance") / \
+      float(c[(c.strategy == "aligning") & (c.n_robots == 10)].distance.mean())
+  ok = all(0.85 <= r <= 1.25 for r in ratios) and wider
+  return float(min(ratios)), se, "; ".join(details), ok
+
+
+def _d7(c):
+  m = c[(c.strategy == "moving") & (c.n_robots == 5) & np.isclose(c.p_chain_expl, 0.001)]
+  s = c[(c.strategy == "static") & (c.n_robots == 5) & np.isclose(c.p_chain_expl, 0.001)]
+  low = float(m.distance.min())
+  se = float(m.distance_se.loc[m.distance.idxmin()])
+  return low, se, f"static's lowest there {s.distance.min():.0f} cm", \
+      low >= 144 and s.distance.min() <= 0.85 * low
+
+
+def _d8(c):
+  ratios = {}
+  for s in cfg.STRATEGIES:
+    a, b = (c[(c.strategy == s) & (c.n_robots == n)].distance.mean() for n in (5, 10))
+    ratios[s] = b / a
+  worst = min(ratios.values())
+  return worst, float("nan"), ", ".join(f"{s} {r:.2f}" for s, r in ratios.items()), \
+      all(1.4 <= r <= 2.4 for r in ratios.values())
+
+
+CLAIMS = (
+    Claim("C1", "mean number of chains in about [1, 3] in every cell, static and aligning",
+          "share of cells (static, aligning; 5 and 10 robots) with a mean in [0.5, 3.5] >= 95%",
+          _c1),
+    Claim("C2", "static and aligning give very similar numbers of chains",
+          "mean over cells of |static - aligning| <= 0.5 chains", _c2),
+    Claim("C3", "most chains (about 3) at P c->e near 0.001 with P e->c near 1 (5 robots)",
+          "static and aligning: mean of the cells P e->c >= 0.5, P c->e <= 0.002 within 0.3 of "
+          "the grid's largest cell and in [2.3, 3.7]", _c3),
+    Claim("C4", "P c->e changes the number of chains only where P e->c is high (5 robots)",
+          "chains at P c->e <= 0.005 minus at >= 0.2: >= 0.5 in the rows P e->c >= 0.2, at most "
+          "half that in the rows <= 0.005", _c4),
+    Claim("C5", "moving: usually at most 2 chains, exactly 1 over a wide area; [1, 2] with 10",
+          "5 robots: >= 90% of cells <= 2 and >= 25% within 1 +- 0.25; 10 robots: >= 90% of "
+          "cells in [0.75, 2.25]", _c5),
+    Claim("C6", "moving: at low values of both probabilities nearly always one chain",
+          "5 robots, both P <= 0.005: mean sd of the number of chains <= 0.5, mean in "
+          "[0.75, 1.25]", _c6),
+    Claim("C7", "the number of chains does not grow with the group size",
+          "static and aligning: grid mean with 10 robots minus with 5 <= 0.5, no 10-robot cell "
+          "above 3.7", _c7),
+    Claim("D1", "range of mean distance, static: 70-160 cm (5), 105-275 cm (10)",
+          "lowest and highest cell mean each within 25% of the thesis's", _range(
+              "static", {5: (70, 160), 10: (105, 275)})),
+    Claim("D2", "range of mean distance, aligning: 90-210 cm (5), 160-390 cm (10)",
+          "lowest and highest cell mean each within 25% of the thesis's", _range(
+              "aligning", {5: (90, 210), 10: (160, 390)})),
+    Claim("D3", "range of mean distance, moving: 90-210 cm (5), 160-420 cm (10)",
+          "lowest and highest cell mean each within 25% of the thesis's", _range(
+              "moving", {5: (90, 210), 10: (160, 420)})),
+    Claim("D4", "distance is larger for smaller values of both probabilities",
+          "Spearman rho of the cell means with log P e->c and with log P c->e < 0 for every "
+          "strategy and size", _d4),
+    Claim("D5", "aligning and moving reach farther than static in every cell",
+          ">= 90% of cells, each of aligning and moving against static, 5 and 10 robots", _d5),
+    Claim("D6", "aligning and moving reach about the same; moving stays high over a wider range",
+          "grid-mean ratio moving/aligning in [0.85, 1.25] and at least as many moving cells "
+          "above 0.75 x aligning's best, 5 and 10 robots", _d6),
+    Claim("D7", "moving at P c->e = 0.001: >= 160 cm in every cell; static drops to ~120 cm",
+          "5 robots: moving's lowest cell at P c->e 0.001 >= 144 cm (160 - 10%), static's "
+          "lowest there <= 0.85 x that", _d7),
+    Claim("D8", "distance grows about linearly with the number of robots",
+          "grid-mean distance with 10 robots / with 5 in [1.4, 2.4] for every strategy", _d8),
+)
+
+
+def score(trials: pd.DataFrame, measure: str = "connected") -> pd.DataFrame:
+  """The claims table of one variant's trials: id, measured value, SE, detail, holds."""
+  cells = cell_table(trials, measure)
+  rows = []
+  for claim in CLAIMS:
+    value, se, detail, holds = claim.fn(cells)
+    rows.append({"claim": claim.id, "value": float(value), "se": float(se), "detail": detail,
+                 "holds": bool(holds), "thesis": claim.thesis, "test": claim.test})
+  return pd.DataFrame(rows)
+
+
+# --- B1: an explorer circling the nest ------------------------------------------------------
+def explorer_circle(params: Params = Params(), physics: Physics = Physics(), seeds=range(8),
+                    seconds: float = 60.0, settle: float = 10.0):
+  """Seconds per full circle of one forward explorer around the nest (thesis: 10-15 s), from
+  a scripted start at d_expl from the nest's edge, heading along the circle, default noise.
+
+  Returns (mean seconds, SE over seeds, mean orbit radius from the nest centre in m).
+  """
+  from swarmjax.batch import run_scenario
+  from swarmjax.controller import initial_controller
+  r = params.r_nest + params.d_expl
+  pose = np.array([[r, 0.0, -math.pi / 2]])
+  steps = int(round(seconds / params.t_control))
+  skip = int(round(settle / params.t_control))
+  periods, radii = [], []
+  for seed in seeds:
+    _, trace = run_scenario(cfg.Setup(1, "moving"), pose, initial_controller(1), steps,
+                            seed=int(seed), params=params, physics=physics)
+    xy = trace.pose[skip:, 0, :2]
+    angle = np.unwrap(np.arctan2(xy[:, 1], xy[:, 0]))
+    rate = abs(angle[-1] - angle[0]) / ((len(angle) - 1) * params.t_control)
+    periods.append(2 * math.pi / rate)
+    radii.append(float(np.linalg.norm(xy, axis=1).mean()))
+  periods = np.array(periods)
+  return float(periods.mean()), float(periods.std(ddof=1) / math.sqrt(len(periods))), \
+      float(np.mean(radii))
+
+
+def _write_json(path, obj):
+  with open(path + ".tmp", "w") as f:
+    json.dump(obj, f, indent=1)
+  os.replace(path + ".tmp", path)
+
+
+def _require(ok, message):
+  if not ok:
+    raise ValueError(message)
