@@ -53,11 +53,28 @@ def one_at_a_time(base: Variant) -> list:
   for field, values in SENSITIVITY_PARAMS.items():
     for value in values:
       params = dict(base.params)
-      if params.get(field, getattr(Params(), field)) != value:
+      if getattr(base.apply(Params()), field) != value:
         params[field] = value
         out.append(dataclasses.replace(base, name=f"{field}={value:g}",
                                        params=tuple(sorted(params.items()))))
   return out
+
+
+def v1_variant() -> Variant:
+  """The first full grid's readings and parameters."""
+  return Variant("v1", Model.v1(), tuple(sorted(cfg.V1_PARAM_VALUES.items())))
+
+
+def defaults_variant() -> Variant:
+  return Variant("defaults", Model(), ())
+
+
+VARIANT_SETS = {
+    "defaults": lambda: [defaults_variant()],
+    "compare": lambda: [v1_variant(), defaults_variant()],
+    "sensitivity": lambda: one_at_a_time(v1_variant()),
+    "sensitivity-defaults": lambda: one_at_a_time(defaults_variant()),
+}
 
 
 # Parameters the thesis leaves open or contradicts (docs/calibration.md), and values to try.
@@ -187,19 +204,37 @@ def run_calibration(config: CalibrationConfig, out_dir: str, chunk: Optional[int
 
 # --- scoring --------------------------------------------------------------------------------
 MEASURES = {"connected": "max_distance_m", "any_lit": "max_distance_any_m"}
+DIAGNOSTICS = ("n_lit", "n_connected", "lit_mean", "connected_mean", "link_breaks")
 
 
-def cell_table(trials: pd.DataFrame, measure: str = "connected") -> pd.DataFrame:
-  """Per (strategy, n_robots, p_expl_chain, p_chain_expl): mean, sd and SE of the number of
-  chains and of the distance (cm, by ``measure``: MEASURES) over seeds."""
-  t = trials.assign(distance_cm=trials[MEASURES[measure]] * CM)
-  g = t.groupby(["strategy", "n_robots", "p_expl_chain", "p_chain_expl"])
-  out = g.agg(chains=("n_chains", "mean"), chains_sd=("n_chains", "std"),
-              distance=("distance_cm", "mean"), distance_sd=("distance_cm", "std"),
-              n=("seed", "size")).reset_index()
-  out["chains_se"] = out["chains_sd"] / np.sqrt(out["n"])
-  out["distance_se"] = out["distance_sd"] / np.sqrt(out["n"])
-  return out
+def cell_table(trials: pd.DataFrame) -> pd.DataFrame:
+  """Per (variant, strategy, n_robots, p_expl_chain, p_chain_expl): mean, sd and SE over seeds
+  of the number of chains and of the distance (cm) under each measure of MEASURES
+  (``distance``: connected members, ``distance_any_lit``), and the diagnostics' means."""
+  keys = ["variant", "strategy", "n_robots", "p_expl_chain", "p_chain_expl"]
+  t = trials.assign(**{("distance" if m == "connected" else f"distance_{m}"): trials[c] * CM
+                       for m, c in MEASURES.items()})
+  measured = ["n_chains"] + [c for c in t.columns if c.startswith("distance")]
+  g = t.groupby(keys)
+  out = g[measured].mean().rename(columns={"n_chains": "chains"})
+  sd = g[measured].std().rename(columns={"n_chains": "chains"})
+  out = out.join(sd.add_suffix("_sd"))
+  out["n"] = g.size()
+  for column in measured:
+    name = "chains" if column == "n_chains" else column
+    out[f"{name}_se"] = out[f"{name}_sd"] / np.sqrt(out["n"])
+  extra = [c for c in t.columns if c in DIAGNOSTICS or c.startswith("time_")]
+  out = out.join(g[extra].mean())
+  return out.reset_index()
+
+
+def with_measure(cells: pd.DataFrame, measure: str) -> pd.DataFrame:
+  """``cells`` whose ``distance`` columns hold the distance under ``measure``."""
+  if measure == "connected":
+    return cells
+  suffix = f"distance_{measure}"
+  return cells.assign(distance=cells[suffix], distance_sd=cells[f"{suffix}_sd"],
+                      distance_se=cells[f"{suffix}_se"])
 
 
 def _grid(cells, strategy, n, column="distance"):
@@ -357,7 +392,7 @@ def _d6(c):
     details.append(f"{n} robots: moving/aligning {m.mean() / a.mean():.2f}, cells >= 0.75 x "
                    f"aligning's best: moving {(m >= level).sum()}, aligning {(a >= level).sum()}")
   se = _se_of(c, ("moving",), 10, lambda a, b: a > 0, "distance") / \
-      float(c[(c.strategy == "aligning") & (c.n_robots == 10)].distance.mean())
+      c[(c.strategy == "aligning") & (c.n_robots == 10)].distance.mean()
   ok = all(0.85 <= r <= 1.25 for r in ratios) and wider
   return float(min(ratios)), se, "; ".join(details), ok
 
@@ -427,9 +462,11 @@ CLAIMS = (
 )
 
 
-def score(trials: pd.DataFrame, measure: str = "connected") -> pd.DataFrame:
-  """The claims table of one variant's trials: id, measured value, SE, detail, holds."""
-  cells = cell_table(trials, measure)
+def score(cells: pd.DataFrame, measure: str = "connected") -> pd.DataFrame:
+  """The claims table of one variant's cells (cell_table): id, measured value, SE, detail,
+  holds. ``measure``: which distance the D claims read (MEASURES)."""
+  _require(measure in MEASURES, f"measure must be one of {', '.join(MEASURES)}")
+  cells = with_measure(cells, measure)
   rows = []
   for claim in CLAIMS:
     value, se, detail, holds = claim.fn(cells)
@@ -438,11 +475,20 @@ def score(trials: pd.DataFrame, measure: str = "connected") -> pd.DataFrame:
   return pd.DataFrame(rows)
 
 
+def score_all(cells: pd.DataFrame, measure: str = "connected") -> pd.DataFrame:
+  """score() of every variant in ``cells``, stacked with a ``variant`` column (in order)."""
+  frames = [score(sub, measure).assign(variant=name)
+            for name, sub in cells.groupby("variant", sort=False)]
+  return pd.concat(frames, ignore_index=True)
+
+
 # --- B1: an explorer circling the nest ------------------------------------------------------
 def explorer_circle(params: Params = Params(), physics: Physics = Physics(), seeds=range(8),
                     seconds: float = 60.0, settle: float = 10.0):
   """Seconds per full circle of one forward explorer around the nest (thesis: 10-15 s), from
-  a scripted start at d_expl from the nest's edge, heading along the circle, default noise.
+  a scripted start at d_expl from the nest's edge, heading along the circle, default noise;
+  P expl->chain is 1e-9, so that it never joins the nest (a misread nest colour may still make
+  it lost for a step, as in any trial).
 
   Returns (mean seconds, SE over seeds, mean orbit radius from the nest centre in m).
   """
@@ -455,7 +501,7 @@ def explorer_circle(params: Params = Params(), physics: Physics = Physics(), see
   periods, radii = [], []
   for seed in seeds:
     _, trace = run_scenario(cfg.Setup(1, "moving"), pose, initial_controller(1), steps,
-                            seed=int(seed), params=params, physics=physics)
+                            seed=int(seed), p_expl_chain=1e-9, params=params, physics=physics)
     xy = trace.pose[skip:, 0, :2]
     angle = np.unwrap(np.arctan2(xy[:, 1], xy[:, 0]))
     rate = abs(angle[-1] - angle[0]) / ((len(angle) - 1) * params.t_control)
@@ -464,6 +510,64 @@ def explorer_circle(params: Params = Params(), physics: Physics = Physics(), see
   periods = np.array(periods)
   return float(periods.mean()), float(periods.std(ddof=1) / math.sqrt(len(periods))), \
       float(np.mean(radii))
+
+
+# --- what a calibration folder holds -----------------------------------------------------------
+def write_outputs(out_dir: str, cells: pd.DataFrame, measure: str, b1: dict,
+                  meta: dict) -> pd.DataFrame:
+  """cells.csv, score.csv, score.md and score.png in ``out_dir``; returns the score table.
+
+  b1: variant name -> (seconds per circle, SE, radius m); meta: card, commit, seeds, steps.
+  """
+  cells.to_csv(os.path.join(out_dir, "cells.csv"), index=False)
+  scores = score_all(cells, measure)
+  scores.to_csv(os.path.join(out_dir, "score.csv"), index=False)
+  variants = list(dict.fromkeys(cells["variant"]))
+  lines = [f"# Calibration: chain formation against the thesis (section 4.2)", "",
+           f"{meta['seeds']} seeds per cell, {meta['steps']:,} steps, {meta['grid']} x "
+           f"{meta['grid']} grid, 5 and 10 robots, 3 strategies; distance measure: `{measure}`; ran on {meta['device']} at "
+           f"commit {meta['commit']}. Claims and their tests: docs/calibration.md.", "",
+           "| variant | claims held | B1: s per circle (thesis 10-15) | held |",
+           "|---|---|---|---|"]
+  for v in variants:
+    sub = scores[scores.variant == v]
+    t, se, r = b1.get(v, (math.nan, math.nan, math.nan))
+    lines.append(f"| {v} | **{int(sub.holds.sum())}** of {len(sub)} | {t:.1f} +- {se:.1f} "
+                 f"(radius {r:.2f} m) | {' '.join(c for c, h in zip(sub.claim, sub.holds) if h)} |")
+  for v in variants:
+    lines += ["", f"## {v}", "", "| claim | value | SE | holds | detail |", "|---|---|---|---|---|"]
+    for row in scores[scores.variant == v].itertuples():
+      lines.append(f"| {row.claim} | {row.value:.3g} | {row.se:.2g} | "
+                   f"{'yes' if row.holds else 'no'} | {row.detail} |")
+  with open(os.path.join(out_dir, "score.md"), "w") as f:
+    f.write("\n".join(lines) + "\n")
+  score_figure(scores, os.path.join(out_dir, "score.png"))
+  return scores
+
+
+def score_figure(scores: pd.DataFrame, path: str) -> None:
+  """Claims (columns) x variants (rows): green where a claim holds, with the measured value."""
+  import matplotlib
+  matplotlib.use("Agg")
+  import matplotlib.pyplot as plt
+  variants = list(dict.fromkeys(scores["variant"]))
+  claims = [c.id for c in CLAIMS]
+  held = np.array([[bool(scores[(scores.variant == v) & (scores.claim == c)].holds.iloc[0])
+                    for c in claims] for v in variants])
+  fig, ax = plt.subplots(figsize=(1.0 + 0.62 * len(claims), 0.9 + 0.42 * len(variants)),
+                         constrained_layout=True)
+  ax.imshow(held, cmap=matplotlib.colors.ListedColormap(["#f4a6a6", "#9fd89f"]), vmin=0, vmax=1,
+            aspect="auto")
+  for i, v in enumerate(variants):
+    for j, c in enumerate(claims):
+      value = scores[(scores.variant == v) & (scores.claim == c)].value.iloc[0]
+      ax.text(j, i, f"{value:.2g}", ha="center", va="center", fontsize=7)
+  ax.set_xticks(range(len(claims)), claims)
+  ax.set_yticks(range(len(variants)),
+                [f"{v} ({int(h.sum())}/{len(claims)})" for v, h in zip(variants, held)])
+  ax.set_title("claims that hold (green) per variant; cell text: the measured value")
+  fig.savefig(path, dpi=130)
+  plt.close(fig)
 
 
 def _write_json(path, obj):

@@ -8,6 +8,8 @@ import sys
 
 from swarmjax import config as cfg
 
+CALIBRATION_SETS = ("defaults", "compare", "sensitivity", "sensitivity-defaults")
+
 PRESETS = {
     # A small subset that writes every kind of file in about a minute on 2 CPU cores.
     "smoke": dict(strategies=("moving",), robots=(5,), prey_distances_cm=(180,),
@@ -152,6 +154,31 @@ def build_parser() -> argparse.ArgumentParser:
   check.add_argument("--partial", action="store_true",
                      help="a sweep in progress: check the tables there are, count the missing")
 
+  cal = sub.add_parser(
+      "calibrate", formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+      help="chain formation at reduced size for model variants, scored against the thesis",
+      description="Runs the chain-formation design (strategies x robot counts x grid x seeds) "
+      "for a set of model variants in one compiled batch per robot count, and scores each "
+      "variant claim by claim (C1-C7, D1-D8) against what the thesis reports; B1 (an explorer's "
+      "circle around the nest) from a scripted scene. Resumable; docs/calibration.md.")
+  cal.add_argument("--variants", default="defaults", choices=sorted(CALIBRATION_SETS),
+                   help="defaults: the current model; compare: the first grid's model (v1) and "
+                   "the current one; sensitivity: v1 and every option changed one at a time; "
+                   "sensitivity-defaults: the same around the current model")
+  cal.add_argument("--seeds", type=parse_seeds, default="0-19", help="seeds per cell")
+  cal.add_argument("--steps", type=int, default=10_000, help="control steps per trial")
+  cal.add_argument("--robots", type=parse_list(int, "--robots"), default="5,10",
+                   help="group sizes (the claims compare 5 and 10)")
+  cal.add_argument("--grid", type=parse_list(float, "--grid"),
+                   default=",".join(map(str, cfg.GRID_PROBABILITIES)),
+                   help="probabilities for both axes")
+  cal.add_argument("--measure", default="connected", choices=("connected", "any_lit"),
+                   help="distance of the D claims: farthest connected member, or any lit one")
+  cal.add_argument("--b1-seeds", type=int, default=8, help="seeds of the B1 scene")
+  cal.add_argument("--chunk", type=int, help="trials per compiled batch (default: sized to the "
+                   "device's memory)")
+  cal.add_argument("--out", help="output folder (default: results/calibration/<variants>)")
+
   snap = sub.add_parser("snapshot", help="top-down pictures of one trial (PNG)",
                         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
   snap.add_argument("--strategy", default="moving", choices=cfg.STRATEGIES)
@@ -228,6 +255,8 @@ def main(argv=None) -> int:
       return check(args.dir, args.partial)
     elif args.command == "snapshot":
       snapshot(args)
+    elif args.command == "calibrate":
+      calibrate(args)
   except ValueError as error:
     print(f"swarmjax {args.command}: error: {error}", file=sys.stderr)
     return 2
@@ -252,6 +281,32 @@ def check(out_dir: str, partial: bool = False) -> int:
           f"compile {found.compile_s:.0f} s + run {found.run_s:.0f} s "
           f"({found.n_trials / max(found.run_s, 1e-9):.1f} trials/s while running)")
   return 0 if found.ok else 1
+
+
+def calibrate(args):
+  import jax
+
+  from swarmjax import calibration as cal
+  out = args.out or os.path.join("results", "calibration", args.variants)
+  config = cal.CalibrationConfig(variants=tuple(cal.VARIANT_SETS[args.variants]()),
+                                 robots=args.robots, grid=args.grid, seeds=args.seeds,
+                                 steps=args.steps)
+  if args.b1_seeds < 2:
+    raise ValueError("--b1-seeds must be >= 2")
+  trials = cal.run_calibration(config, out, chunk=args.chunk,
+                               progress=lambda text: print(text, flush=True))
+  b1 = {}
+  for params, variants in config.groups().items():
+    circle = cal.explorer_circle(params, seeds=range(args.b1_seeds))
+    b1.update({v.name: circle for v in variants})
+  meta = {"seeds": len(config.seeds), "steps": config.steps, "grid": len(config.grid),
+          "commit": trials["commit"].iloc[0],
+          "device": f"{jax.device_count()} x {jax.devices()[0].device_kind}"}
+  scores = cal.write_outputs(out, cal.cell_table(trials), args.measure, b1, meta)
+  for name, sub in scores.groupby("variant", sort=False):
+    print(f"{name}: {int(sub.holds.sum())} of {len(sub)} claims hold "
+          f"({' '.join(sub.claim[sub.holds])}); B1 {b1[name][0]:.1f} s per circle")
+  print(f"score.md, score.csv, cells.csv, score.png in {out}")
 
 
 def snapshot(args):

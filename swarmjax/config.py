@@ -127,6 +127,11 @@ class Params:
     _require(self.r_init > self.r_nest + self.r_sbot,
              f"r_init ({self.r_init}) must exceed r_nest + r_sbot ({self.r_nest + self.r_sbot})")
 
+  @classmethod
+  def v1(cls) -> "Params":
+    """The parameters the first full grid (results/sweep-v1) was made with."""
+    return cls(**V1_PARAM_VALUES)
+
   def noise_free(self) -> "Params":
     """The same parameters with every noise level set to zero."""
     return dataclasses.replace(self, camera_distance_noise=0.0, camera_colour_noise=0.0,
@@ -145,6 +150,9 @@ class Params:
       return self.prey_distance(lengths[label_cm])
     return label_cm / 100
 
+
+# Values of the first full grid for the fields whose default the calibration may move.
+V1_PARAM_VALUES = {"v_max": 0.075, "camera_colour_noise": 0.01, "camera_distance_noise": 0.02}
 
 MATMUL_PRECISIONS = ("default", "high", "highest")
 

@@ -6,7 +6,7 @@ import pytest
 from scenes import NEST, knob, objects, robot
 from swarmjax.behaviours import behaviour, choose_member, wheel_speeds
 from swarmjax.codes import Colour, State
-from swarmjax.config import Params
+from swarmjax.config import STRATEGY_TERMS, Params
 
 P = Params()
 B, G, R, X = Colour.BLUE, Colour.GREEN, Colour.RED, Colour.EXPLORER
@@ -145,3 +145,13 @@ def test_wheel_map_straight_and_zero():
   np.testing.assert_allclose(wheel_speeds(np.array([2.0, 0.0])), [1, 1], atol=1e-6)
   np.testing.assert_allclose(wheel_speeds(np.array([-0.4, 0.0])), [-0.4, -0.4], atol=1e-6)
   np.testing.assert_allclose(wheel_speeds(np.zeros(2)), [0, 0], atol=1e-12)
+
+
+def test_a_strategy_is_one_row_of_terms(monkeypatch):
+  """A toy strategy registered as a row: a tail that only circles its previous member."""
+  monkeypatch.setitem(STRATEGY_TERMS, "circling",
+                      dict(adjust=0.0, avoid=0.0, align=0.0, merge=0.0, lead=1.0))
+  last = robot(CL, colour=G, positioned=True)
+  seen = objects((1, B, 0.42, 0.3), (2, G, 0.3, 1.0))
+  np.testing.assert_allclose(force(last, seen, strategy="circling"), P.g_mp_last * f_mp(0.3),
+                             atol=1e-6)

@@ -147,3 +147,55 @@ def test_cond9_backward_explorer_turns_forward_at_the_nest():
 def test_later_blue_member_takes_red_as_previous():
   # A blue member after a red one (no nest in view) is positioned relative to the red.
   assert step(joining(B), objects((2, R, P.d_chain + 0.01, 0.0))).positioned
+
+
+# The model's open readings (config.Model), each on the scene that tells its choices apart.
+LEAVE = dict(u=0.0, p_ce=1.0)
+
+
+@pytest.mark.parametrize("rule, leaves", [("only_previous", False), ("nothing_else", True),
+                                          ("tail_no_explorer", True)])
+def test_leave_rule_a_member_that_perceives_nothing(rule, leaves):
+  assert (step(member(G), objects(), leave_rule=rule, **LEAVE).state == BE) == leaves
+
+
+@pytest.mark.parametrize("extra, tail_rule_leaves", [
+    ((2, G, 0.4, 2.0), True),  # a member of another chain, same colour
+    ((NEST, Colour.NEST, 0.4, 2.0), True),  # the nest, seen by a green member
+    ((2, X, 0.3, 1.0), False),  # an explorer relies on it
+    ((2, R, 0.4, 3.0), False),  # the next colour: not a tail
+    ((PREY, Colour.PREY, 0.4, 2.0), False),  # the prey holds the path
+])
+def test_leave_rule_what_blocks_leaving(extra, tail_rule_leaves):
+  seen = objects((1, B, 0.4, 0.0), extra)
+  for rule in ("only_previous", "nothing_else"):
+    assert step(member(G), seen, leave_rule=rule, **LEAVE).state != BE
+  left = step(member(G), seen, leave_rule="tail_no_explorer", **LEAVE).state == BE
+  assert left == tail_rule_leaves
+
+
+@pytest.mark.parametrize("rule", ["only_previous", "nothing_else", "tail_no_explorer"])
+def test_leave_rule_every_reading_lets_a_lone_tail_leave(rule):
+  assert step(member(G), objects((1, B, 0.4, 0.0)), leave_rule=rule, **LEAVE).state == BE
+
+
+@pytest.mark.parametrize("rule, gives_up", [("crowded_or_lost", True), ("lost", False)])
+def test_joiner_give_up_with_two_members_in_view(rule, gives_up):
+  seen = objects((1, B, 0.3, 0.0), (2, R, 0.3, 2.0))
+  assert (step(joining(), seen, joiner_give_up=rule).state == FE) == gives_up
+
+
+@pytest.mark.parametrize("rule", ["crowded_or_lost", "lost"])
+def test_joiner_give_up_every_reading_gives_up_without_its_previous_member(rule):
+  assert step(joining(), objects((2, X, 0.3, 0.0)), joiner_give_up=rule).state == FE
+
+
+def test_member_alone_lost_turns_its_leds_off_and_comes_back_backward():
+  lost = step(member(G, CNL), objects(), member_alone="lost")
+  assert lost.state == LR and not lost.positioned and lost.saved == BE
+  assert step(lost, objects((1, B, 0.3, 0.0)), member_alone="lost").state == BE
+
+
+def test_member_alone_lost_only_when_nothing_is_in_view():
+  for seen in (objects((2, X, 0.2, 0.0)), objects((NEST, Colour.NEST, 0.4, 0.0))):
+    assert step(member(G), seen, member_alone="lost").state in (CL, CNL)
