@@ -1,0 +1,120 @@
+"""The calibration scorer on synthetic grids (every claim holds on an ideal one, and each
+perturbation breaks the claim it aims at), and the runner's resume and refusal."""
+
+import os
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from swarmjax import calibration as cal
+from swarmjax.config import GRID_PROBABILITIES, Model
+
+RANGES = {("static", 5): (70, 160), ("aligning", 5): (90, 210), ("moving", 5): (90, 210),
+          ("static", 10): (105, 275), ("aligning", 10): (160, 390), ("moving", 10): (160, 420)}
+
+
+def ideal_cells() -> pd.DataFrame:
+  """Cells as the thesis describes them: 1-3 chains, most at high P e->c and low P c->e (static,
+  aligning), one moving chain, distances spanning the thesis's ranges and falling with both
+  probabilities."""
+  rows = []
+  level = lambda i: max(0.0, min(1.0, (i - 5) / 3))  # noqa: E731  0 up to rank 5, 1 from rank 8
+  for (strategy, n), (lo, hi) in RANGES.items():
+    for i, p_ec in enumerate(GRID_PROBABILITIES):
+      for j, p_ce in enumerate(GRID_PROBABILITIES):
+        chains = 1.0 if strategy == "moving" else 1 + 2 * level(i) * level(9 - j + 2)
+        rows.append(dict(variant="ideal", strategy=strategy, n_robots=n, p_expl_chain=p_ec,
+                         p_chain_expl=p_ce, chains=chains, chains_sd=0.3, chains_se=0.3 / 10,
+                         distance=lo + (hi - lo) * (1 - (i + j) / 18), distance_sd=40.0,
+                         distance_se=4.0, n=100))
+  cells = pd.DataFrame(rows)
+  return cells.assign(distance_any_lit=cells.distance, distance_any_lit_sd=40.0,
+                      distance_any_lit_se=4.0)
+
+
+def held(cells):
+  table = cal.score(cells)
+  return set(table.claim[table.holds])
+
+
+ALL = {c.id for c in cal.CLAIMS}
+
+
+def test_every_claim_holds_on_the_ideal_grid():
+  assert held(ideal_cells()) == ALL
+
+
+def where(cells, strategy=None, n=None):
+  mask = np.ones(len(cells), bool)
+  if strategy is not None:
+    mask &= cells.strategy == strategy
+  if n is not None:
+    mask &= cells.n_robots == n
+  return mask
+
+
+@pytest.mark.parametrize("claim, edit", [
+    ("C1", lambda c: c.assign(chains=np.where(where(c, "static"), 4.5, c.chains))),
+    ("C2", lambda c: c.assign(chains=np.where(where(c, "aligning"), c.chains + 1.0, c.chains))),
+    ("C5", lambda c: c.assign(chains=np.where(where(c, "moving"), 2.5, c.chains))),
+    ("C6", lambda c: c.assign(chains_sd=np.where(where(c, "moving"), 0.9, c.chains_sd))),
+    ("C7", lambda c: c.assign(chains=np.where(where(c, None, 10) & (c.strategy != "moving"),
+                                              c.chains + 0.8, c.chains))),
+    ("D1", lambda c: c.assign(distance=np.where(where(c, "static", 5), c.distance * 0.5,
+                                                c.distance))),
+    ("D3", lambda c: c.assign(distance=np.where(where(c, "moving", 10), c.distance * 1.5,
+                                                c.distance))),
+    ("D8", lambda c: c.assign(distance=np.where(where(c, None, 10), c.distance * 0.6,
+                                                c.distance))),
+])
+def test_a_perturbation_breaks_its_claim(claim, edit):
+  assert claim not in held(edit(ideal_cells()))
+
+
+def test_static_reaching_as_far_as_aligning_breaks_d5():
+  cells = ideal_cells()
+  static = cells[where(cells, "static")].distance.to_numpy()
+  aligning = where(cells, "aligning")
+  cells.loc[aligning, "distance"] = static
+  assert "D5" not in held(cells)
+
+
+def test_distance_rising_with_p_chain_expl_breaks_d4():
+  cells = ideal_cells()
+  cells["distance"] = cells["distance"] * (1 + 3 * np.log10(cells.p_chain_expl / 0.001))
+  assert "D4" not in held(cells)
+
+
+def test_the_measure_picks_the_distance_column():
+  cells = ideal_cells().assign(distance_any_lit=lambda c: c.distance * 0.4)
+  assert "D1" in held(cells)
+  table = cal.score(cells, "any_lit")
+  assert not table.set_index("claim").loc["D1", "holds"]
+
+
+def test_variant_sets_cover_every_reading_one_at_a_time():
+  variants = cal.VARIANT_SETS["sensitivity"]()
+  assert variants[0].name == "v1"
+  assert {v.name for v in variants} >= {"leave_rule=tail_no_explorer", "joiner_give_up=lost",
+                                        "member_alone=lost", "v_max=0.15"}
+  assert all(v.model == Model.v1() or v.params == variants[0].params for v in variants[1:])
+
+
+def test_run_resumes_from_its_chunks_and_refuses_another_config(tmp_path):
+  variants = (cal.Variant("a", Model.v1()), cal.Variant("b", Model(leave_rule="nothing_else")))
+  config = cal.CalibrationConfig(variants=variants, robots=(5,), grid=(0.01, 1.0), seeds=(0, 1),
+                                 steps=3)
+  out = str(tmp_path / "cal")
+  first = cal.run_calibration(config, out, chunk=16, progress=lambda _: None)
+  assert len(first) == 2 * 3 * 4 * 2 and set(first.variant) == {"a", "b"}
+  chunks = sorted(os.listdir(os.path.join(out, "chunks")))
+  os.remove(os.path.join(out, "chunks", chunks[-1]))
+  again = cal.run_calibration(config, out, chunk=16, progress=lambda _: None)
+  key = ["variant", "strategy", "p_expl_chain", "p_chain_expl", "seed"]
+  pd.testing.assert_frame_equal(first.sort_values(key).reset_index(drop=True),
+                                again.sort_values(key).reset_index(drop=True))
+  other = cal.CalibrationConfig(variants=variants, robots=(5,), grid=(0.01, 1.0),
+                                seeds=(0, 1), steps=4)
+  with pytest.raises(ValueError, match="another config"):
+    cal.run_calibration(other, out, chunk=16, progress=lambda _: None)
