@@ -77,11 +77,12 @@ VARIANT_SETS = {
 }
 
 
-# Parameters the thesis leaves open or contradicts (docs/calibration.md), and values to try.
+# Parameters the thesis leaves open or contradicts (docs/calibration.md), and the values tried
+# (a one-at-a-time set skips the base's own).
 SENSITIVITY_PARAMS = {
-    "v_max": (0.15,),  # B1 against Table 3.3's 7.5 cm/s
-    "camera_colour_noise": (0.0, 0.001),  # "some noise"
-    "camera_distance_noise": (0.0,),
+    "v_max": (0.075, 0.15),  # Table 3.3's 7.5 cm/s against B1's 10-15 s circle
+    "camera_colour_noise": (0.0, 0.001, 0.01),  # the thesis: "some noise"
+    "camera_distance_noise": (0.0, 0.02),
 }
 
 

@@ -51,8 +51,8 @@ class Model:
   member_alone: one of MEMBER_ALONE.
   """
 
-  leave_rule: str = "only_previous"
-  joiner_give_up: str = "crowded_or_lost"
+  leave_rule: str = "tail_no_explorer"
+  joiner_give_up: str = "lost"
   member_alone: str = "stays"
 
   def __post_init__(self):
@@ -92,7 +92,7 @@ class Params:
   d_expl: float = 0.15
   d_lost: float = 0.10
   d_merge: float = 0.03  # body gap, not perceived distance (SPEC section 1)
-  v_max: float = 0.075
+  v_max: float = 0.15  # Table 3.3 prints 0.075; the thesis's own circle time needs 0.15 (B1)
   t_control: float = 0.1
   g_ad: float = 5.0
   g_mp: float = 1.0
@@ -106,7 +106,7 @@ class Params:
   wheel_separation: float = 0.10
   robot_mass: float = 0.66
   camera_distance_noise: float = 0.02  # sd, as a fraction of the distance
-  camera_colour_noise: float = 0.01  # probability of misreading an object's colour
+  camera_colour_noise: float = 0.001  # probability of misreading an object's colour
   proximity_noise: float = 0.02  # sd on each activation
   r_init: float = 0.50
 
