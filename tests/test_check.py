@@ -9,12 +9,13 @@ import pytest
 
 from swarmjax import cli
 from swarmjax.check import check_sweep
+from swarmjax.config import Model, Params
 from swarmjax.summary import summarize
 from swarmjax.sweep import (SweepConfig, read_csv_metadata, read_metadata, read_trials,
                             stored_config, write_csv, write_parquet)
 
 SMOKE = os.path.join(os.path.dirname(__file__), "..", "results", "smoke")
-FULL_GRID = os.path.join(os.path.dirname(__file__), "..", "results", "sweep")
+FULL_GRID_V1 = os.path.join(os.path.dirname(__file__), "..", "results", "sweep-v1")
 TABLE = "chain_formation-moving-n5.parquet"
 
 
@@ -38,10 +39,12 @@ def test_committed_smoke_results_pass():
   assert found.devices == {"1 x cpu"} and len(found.commits) == 1 and found.run_s > 0
 
 
-def test_committed_full_grid_is_the_default_design_complete_and_consistent():
-  """results/sweep is `swarmjax sweep` with no options, run on a GPU in slices (issue 5)."""
-  assert stored_config(FULL_GRID) == SweepConfig().to_json()
-  found = check_sweep(FULL_GRID)
+def test_committed_first_grid_is_the_full_design_of_the_v1_model_complete_and_consistent():
+  """results/sweep-v1 is the full design with the first grid's model (Model.v1, Params.v1),
+  run on a GPU in slices (issue 5); its config was recorded before the model's options."""
+  assert stored_config(FULL_GRID_V1) == SweepConfig(params=Params.v1(),
+                                                    model=Model.v1()).to_json()
+  found = check_sweep(FULL_GRID_V1)
   assert found.ok, found.problems
   assert (found.n_setups, found.n_missing) == (24, 0)
   assert found.n_trials == 240_000 and found.n_nan == 0
