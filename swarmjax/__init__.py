@@ -1,12 +1,23 @@
-"""swarmjax: batched simulation of the Nouyan (2004) chain-formation swarm in JAX + MJX."""
+"""swarmjax: batched simulation of the Nouyan (2004) chain-formation swarm in JAX + MJX.
+
+The names below load their modules on first use, so that ``swarmjax --help`` and
+``--version`` answer without starting JAX.
+"""
+
+import importlib
 
 from swarmjax import _env  # noqa: F401  (sets XLA flags before JAX starts)
-from swarmjax.batch import compiled_batch, outcome_frame, run_batch, run_scenario
-from swarmjax.codes import Colour, State
-from swarmjax.config import GRID_PROBABILITIES, STRATEGIES, Params, Physics, Setup
-from swarmjax.trial import Outcome, Trace
+from swarmjax.config import GRID_PROBABILITIES, STRATEGIES, Model, Params, Physics, Setup
 
 __version__ = "0.1.0"
-__all__ = ["Colour", "GRID_PROBABILITIES", "Outcome", "Params", "Physics", "STRATEGIES", "Setup",
-           "State", "Trace", "compiled_batch", "outcome_frame", "run_batch", "run_scenario",
-           "__version__"]
+_LAZY = {"compiled_batch": "batch", "outcome_frame": "batch", "run_batch": "batch",
+         "run_scenario": "batch", "Colour": "codes", "State": "codes", "Outcome": "trial",
+         "Trace": "trial"}
+__all__ = ["GRID_PROBABILITIES", "STRATEGIES", "Model", "Params", "Physics", "Setup",
+           "__version__", *_LAZY]
+
+
+def __getattr__(name):
+  if name in _LAZY:
+    return getattr(importlib.import_module(f"swarmjax.{_LAZY[name]}"), name)
+  raise AttributeError(f"module 'swarmjax' has no attribute {name!r}")

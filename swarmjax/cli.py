@@ -6,6 +6,7 @@ import dataclasses
 import os
 import sys
 
+from swarmjax import __version__ as VERSION
 from swarmjax import config as cfg
 
 CALIBRATION_SETS = ("defaults", "compare", "sensitivity", "sensitivity-defaults")
@@ -91,6 +92,7 @@ def defaults_epilog() -> str:
 
 def build_parser() -> argparse.ArgumentParser:
   parser = argparse.ArgumentParser(prog="swarmjax", description=__doc__)
+  parser.add_argument("--version", action="version", version=f"swarmjax {VERSION}")
   sub = parser.add_subparsers(dest="command", required=True)
   full = cfg_full()
 
@@ -195,9 +197,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def cfg_full():
-  """The full-grid config, whose values the help texts quote."""
-  from swarmjax.sweep import SweepConfig
-  return SweepConfig()
+  """The full-grid values the help texts quote (those of swarmjax.sweep.SweepConfig, which
+  tests/test_cli.py compares; importing it here would start JAX)."""
+  return argparse.Namespace(experiments=("chain_formation", "goal_search"),
+                            strategies=cfg.STRATEGIES, robots=(5, 10), goal_robots=10,
+                            prey_distances_cm=cfg.GOAL_SEARCH_LABELS_CM, seeds=tuple(range(100)),
+                            steps=10_000, grid=cfg.GRID_PROBABILITIES)
 
 
 def sweep_config(args):

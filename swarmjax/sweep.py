@@ -519,13 +519,20 @@ def _frame(spec: SetupSpec, config: SweepConfig, rows: pd.DataFrame, outcome) ->
 
 
 def _clear(out_dir: str) -> None:
-  """Removes what a sweep writes (and nothing else) from ``out_dir``."""
-  for name in os.listdir(out_dir):
-    path = os.path.join(out_dir, name)
-    if name == ".chunks" or name == "figures":
-      shutil.rmtree(path)
-    elif name.endswith((".parquet", ".csv", ".md")) or name == "sweep.json":
-      os.remove(path)
+  """Removes what the folder's recorded sweep wrote, and nothing else: the tables of the setups
+  its manifest names, the summary, the report, its figures and chunk folders, the manifest."""
+  names = ["summary.csv", "report.md"]
+  try:
+    names += [f"{spec.setup_id}.parquet"
+              for spec in SweepConfig.from_json(stored_config(out_dir)).setups()]
+  except (TypeError, KeyError, ValueError, AttributeError):
+    pass  # no readable manifest: no table can be told from a user's file
+  for name in names + ["sweep.json"]:
+    if os.path.isfile(os.path.join(out_dir, name)):
+      os.remove(os.path.join(out_dir, name))
+  for name in (".chunks", "figures"):
+    if os.path.isdir(os.path.join(out_dir, name)):
+      shutil.rmtree(os.path.join(out_dir, name))
 
 
 def _require(ok, message):

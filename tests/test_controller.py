@@ -63,9 +63,9 @@ def test_joining_waits_until_d_chain_then_lights():
   assert lit.state == CL and lit.positioned and lit.colour == G
 
 
-def test_joining_gives_up_with_two_members():
+def test_joining_keeps_on_with_two_members_by_default():
   seen = objects((1, B, 0.3, 0.0), (2, R, 0.3, 2.0))
-  assert step(joining(), seen).state == FE
+  assert step(joining(), seen).state == CL
 
 
 def test_joining_gives_up_when_previous_member_lost():
@@ -79,9 +79,8 @@ def test_cond2_tail_leaves():
   assert new.state == BE and not new.positioned
 
 
-@pytest.mark.parametrize("extra", [(2, X, 0.3, 1.0), (2, G, 0.4, 3.0), (PREY, Colour.PREY, 0.4, 2.0),
-                                   (2, B, 0.4, 2.0)])
-def test_cond2_blocked_by_anything_but_the_previous_colour(extra):
+@pytest.mark.parametrize("extra", [(2, X, 0.3, 1.0), (2, G, 0.4, 3.0), (PREY, Colour.PREY, 0.4, 2.0)])
+def test_cond2_blocked_by_an_explorer_the_next_colour_or_the_prey(extra):
   new = step(member(B), objects((NEST, Colour.NEST, 0.4, 0.0), extra), u=0.0, p_ce=1.0)
   assert new.state in (CL, CNL)
 

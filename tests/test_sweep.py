@@ -146,15 +146,20 @@ def test_other_config_into_the_same_folder_is_refused(tmp_path):
   assert main(["sweep", "--experiment", "chain_formation", "--strategy", "static", "--robots",
                "2", "--grid", "1.0", "--seeds", "0", "--steps", "6", "--out", out]) == 2
   assert before == {n: os.path.getmtime(os.path.join(out, n)) for n in os.listdir(out)}
-  # Rerunning the same config finds everything done; --overwrite replaces it.
+  # Rerunning the same config finds everything done; --overwrite replaces it, and only it.
   assert main(["sweep", "--experiment", "chain_formation", "--strategy", "static", "--robots",
                "2", "--grid", "1.0", "--seeds", "0", "--steps", "5", "--out", out, "--quiet",
                "--no-report"]) == 0
+  foreign = [os.path.join(out, name) for name in ("mine.parquet", "notes.csv", "plan.md")]
+  for path in foreign:
+    with open(path, "w") as f:
+      f.write("a user's file")
   assert main(["sweep", "--experiment", "chain_formation", "--strategy", "static", "--robots",
                "2", "--grid", "1.0", "--seeds", "0", "--steps", "6", "--out", out, "--quiet",
                "--no-report", "--overwrite"]) == 0
   assert read_metadata(os.path.join(out, "chain_formation-static-n2.parquet"))["config"][
       "steps"] == 6
+  assert all(open(path).read() == "a user's file" for path in foreign)
 
 
 def test_four_cpu_devices_give_the_one_device_tables(tmp_path, reference, cache):

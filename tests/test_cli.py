@@ -1,0 +1,46 @@
+"""The command line's surface: --version and --help answer without starting JAX, and the values
+the help texts quote are the package's own."""
+
+import subprocess
+import sys
+
+import pytest
+
+from swarmjax import cli
+from swarmjax.calibration import VARIANT_SETS
+from swarmjax.sweep import SweepConfig
+
+NO_JAX = ("import sys; from swarmjax.cli import main\n"
+          "try:\n  main({argv})\nexcept SystemExit:\n  pass\n"
+          "assert 'jax' not in sys.modules, 'jax was imported'")
+
+
+@pytest.mark.parametrize("argv", [["--version"], ["--help"], ["sweep", "--help"],
+                                  ["calibrate", "--help"], ["snapshot", "--help"]])
+def test_help_and_version_do_not_start_jax(argv):
+  run = subprocess.run([sys.executable, "-c", NO_JAX.format(argv=argv)], capture_output=True,
+                       text=True, timeout=120)
+  assert run.returncode == 0, run.stderr
+  assert run.stdout.strip()
+
+
+def test_version():
+  run = subprocess.run([sys.executable, "-m", "swarmjax", "--version"], capture_output=True,
+                       text=True, timeout=120)
+  assert run.stdout.strip() == "swarmjax 0.1.0"
+
+
+def test_help_quotes_the_full_design():
+  full, quoted = SweepConfig(), cli.cfg_full()
+  for name in vars(quoted):
+    assert getattr(quoted, name) == getattr(full, name), name
+
+
+def test_help_lists_every_calibration_set():
+  assert set(cli.CALIBRATION_SETS) == set(VARIANT_SETS)
+
+
+def test_model_readings_and_their_choices_are_in_the_help():
+  text = cli.build_parser()._subparsers._group_actions[0].choices["sweep"].format_help()
+  assert "leave_rule=tail_no_explorer (one of only_previous, nothing_else, tail_no_explorer)" \
+      in " ".join(text.split())
