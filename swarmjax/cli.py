@@ -8,6 +8,7 @@ import sys
 
 from swarmjax import __version__ as VERSION
 from swarmjax import config as cfg
+from swarmjax.files import require_writable_folder
 
 CALIBRATION_SETS = ("defaults", "compare", "sensitivity", "sensitivity-defaults")
 
@@ -293,6 +294,7 @@ def calibrate(args):
 
   from swarmjax import calibration as cal
   out = args.out or os.path.join("results", "calibration", args.variants)
+  require_writable_folder(out, "--out")
   config = cal.CalibrationConfig(variants=tuple(cal.VARIANT_SETS[args.variants]()),
                                  robots=args.robots, grid=args.grid, seeds=args.seeds,
                                  steps=args.steps)
@@ -324,6 +326,9 @@ def snapshot(args):
   setup = sj.Setup(args.robots, args.strategy, prey)
   if args.panels < 1:
     raise ValueError("--panels must be >= 1")
+  if not args.out.lower().endswith(".png"):
+    raise ValueError(f"--out {args.out!r}: the picture is a PNG file, name it *.png")
+  require_writable_folder(os.path.dirname(os.path.abspath(args.out)), "--out's folder")
   outcome, trace = sj.run_batch(setup, [args.seed], args.p_expl_chain, args.p_chain_expl,
                                 args.steps, record=True)
   one = jax.tree_util.tree_map(lambda x: x[0], trace)

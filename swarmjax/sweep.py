@@ -25,6 +25,7 @@ import pandas as pd
 
 from swarmjax import config as cfg
 from swarmjax.batch import compiled_batch, outcome_frame, validate_batch
+from swarmjax.files import require_writable_folder
 from swarmjax.knobs import knobs
 from swarmjax.config import Model, Params, Physics, Setup
 from swarmjax.summary import summarize
@@ -201,9 +202,7 @@ def check_out_dir(out_dir: str, config: SweepConfig, overwrite: bool) -> None:
   """Refuses a folder that holds another config (unless overwrite) or cannot be written."""
   if os.path.exists(out_dir) and not os.path.isdir(out_dir):
     raise ValueError(f"--out {out_dir!r} exists and is not a folder")
-  parent = out_dir if os.path.isdir(out_dir) else _existing_parent(out_dir)
-  if not os.path.isdir(parent) or not os.access(parent, os.W_OK | os.X_OK):
-    raise ValueError(f"cannot write to {out_dir!r} ({parent!r} is not writable)")
+  require_writable_folder(out_dir, "--out")
   stored = stored_config(out_dir)
   if stored is not None and not overwrite:
     if stored != config.to_json():
@@ -230,13 +229,6 @@ def normalized_config(recorded: Optional[dict]) -> Optional[dict]:
     return SweepConfig.from_json(recorded).to_json()
   except (TypeError, KeyError, ValueError, AttributeError):
     return recorded
-
-
-def _existing_parent(path: str) -> str:
-  path = os.path.abspath(path)
-  while not os.path.exists(path):
-    path = os.path.dirname(path)
-  return path
 
 
 def git_commit() -> str:

@@ -44,3 +44,14 @@ def test_model_readings_and_their_choices_are_in_the_help():
   text = cli.build_parser()._subparsers._group_actions[0].choices["sweep"].format_help()
   assert "leave_rule=tail_no_explorer (one of only_previous, nothing_else, tail_no_explorer)" \
       in " ".join(text.split())
+
+
+@pytest.mark.parametrize("command", [["sweep", "--preset", "smoke", "--out", "{bad}"],
+                                     ["calibrate", "--out", "{bad}"],
+                                     ["snapshot", "--out", "{bad}/pic.png"]])
+def test_unwritable_destinations_are_refused_before_any_compute(command, tmp_path, capsys):
+  blocker = tmp_path / "a-file"
+  blocker.write_text("not a folder")
+  argv = [a.format(bad=str(blocker / "out")) for a in command]
+  assert cli.main(argv) == 2
+  assert "cannot be written" in capsys.readouterr().err
