@@ -168,9 +168,10 @@ class Physics:
   damping is stable at these gains (kv dt / m = 0.9), and with force-limited actuators
   ``implicitfast`` gave MJX and MuJoCo C trajectories a millimetre apart after one contact,
   where Euler keeps them within a micrometre (tests/test_reference.py). The Newton solver runs
-  one iteration with one line-search step: with frictionless contacts its cost is nearly
-  quadratic, one step lands within 0.1 mm of four (tests/test_world.py), and it avoids the
-  solver's data-dependent loop (benchmarks/NOTES.md has the cost of each).
+  two iterations with two line-search steps: with frictionless contacts its cost is nearly
+  quadratic, and at v_max 0.15 m/s two steps land exactly where four do, one 0.7 mm away
+  (tests/test_world.py), and a fixed count avoids the solver's data-dependent loop
+  (benchmarks/NOTES.md has the cost of each).
   """
 
   timestep: float = 0.02
@@ -183,8 +184,8 @@ class Physics:
   torque_yaw: float = 0.1  # N m
   integrator: str = "Euler"  # MuJoCo integrator (see the class docstring)
   solver: str = "Newton"  # MuJoCo constraint solver: Newton or CG
-  solver_iterations: int = 1
-  ls_iterations: int = 1
+  solver_iterations: int = 2
+  ls_iterations: int = 2
   contact_solref: tuple = (0.02, 1.0)
   contact_solimp: tuple = (0.95, 0.99, 0.001, 0.5, 2.0)
   # JAX matmul precision of MJX's products (mass matrix, contact Jacobians, the Newton Hessian):
