@@ -52,7 +52,7 @@ class Model:
   """
 
   leave_rule: str = "tail_no_explorer"
-  joiner_give_up: str = "lost"
+  joiner_give_up: str = "crowded_or_lost"
   member_alone: str = "stays"
 
   def __post_init__(self):
@@ -92,7 +92,7 @@ class Params:
   d_expl: float = 0.15
   d_lost: float = 0.10
   d_merge: float = 0.03  # body gap, not perceived distance (SPEC section 1)
-  v_max: float = 0.15  # Table 3.3 prints 0.075; the thesis's own circle time needs 0.15 (B1)
+  v_max: float = 0.075  # Table 3.3; the thesis's 10-15 s circle (B1) would need 0.15
   t_control: float = 0.1
   g_ad: float = 5.0
   g_mp: float = 1.0
@@ -168,10 +168,9 @@ class Physics:
   damping is stable at these gains (kv dt / m = 0.9), and with force-limited actuators
   ``implicitfast`` gave MJX and MuJoCo C trajectories a millimetre apart after one contact,
   where Euler keeps them within a micrometre (tests/test_reference.py). The Newton solver runs
-  two iterations with two line-search steps: with frictionless contacts its cost is nearly
-  quadratic, and at v_max 0.15 m/s two steps land exactly where four do, one 0.7 mm away
-  (tests/test_world.py), and a fixed count avoids the solver's data-dependent loop
-  (benchmarks/NOTES.md has the cost of each).
+  one iteration with one line-search step: with frictionless contacts its cost is nearly
+  quadratic, one step lands within 0.1 mm of four (tests/test_world.py), and it avoids the
+  solver's data-dependent loop (benchmarks/NOTES.md has the cost of each).
   """
 
   timestep: float = 0.02
@@ -184,8 +183,8 @@ class Physics:
   torque_yaw: float = 0.1  # N m
   integrator: str = "Euler"  # MuJoCo integrator (see the class docstring)
   solver: str = "Newton"  # MuJoCo constraint solver: Newton or CG
-  solver_iterations: int = 2
-  ls_iterations: int = 2
+  solver_iterations: int = 1
+  ls_iterations: int = 1
   contact_solref: tuple = (0.02, 1.0)
   contact_solimp: tuple = (0.95, 0.99, 0.001, 0.5, 2.0)
   # JAX matmul precision of MJX's products (mass matrix, contact Jacobians, the Newton Hessian):

@@ -63,9 +63,9 @@ def test_joining_waits_until_d_chain_then_lights():
   assert lit.state == CL and lit.positioned and lit.colour == G
 
 
-def test_joining_keeps_on_with_two_members_by_default():
+def test_joining_gives_up_with_two_members_by_default():
   seen = objects((1, B, 0.3, 0.0), (2, R, 0.3, 2.0))
-  assert step(joining(), seen).state == CL
+  assert step(joining(), seen).state == FE
 
 
 def test_joining_gives_up_when_previous_member_lost():
