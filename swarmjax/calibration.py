@@ -10,6 +10,7 @@ explorer's circle time around the nest (B1) comes from a scripted scene, ``explo
 """
 
 import dataclasses
+import glob
 import json
 import math
 import os
@@ -201,6 +202,34 @@ def run_calibration(config: CalibrationConfig, out_dir: str, chunk: Optional[int
         progress(f"{n} robots, group {g}: chunk {k + 1}/{n_chunks}, {len(rows)} trials in "
                  f"{seconds:.1f} s ({len(rows) / seconds:.1f} trials/s)")
   return pd.concat(frames, ignore_index=True)
+
+
+def read_chunks(out_dir: str) -> pd.DataFrame:
+  """Every trial a calibration folder's chunks hold (finished or not), and a ``complete``
+  column: whether the trial's variant has chunks for every robot count the folder ran."""
+  paths = sorted(glob.glob(os.path.join(out_dir, "chunks", "*.parquet")))
+  _require(paths, f"{out_dir!r} holds no calibration chunks")
+  trials = pd.concat([pd.read_parquet(p) for p in paths], ignore_index=True)
+  counts = trials.groupby("variant")["n_robots"].nunique()
+  return trials.assign(complete=trials["variant"].map(counts == trials["n_robots"].nunique()))
+
+
+def recorded_circles(out_dir: str, variants, seeds: int = 8) -> dict:
+  """B1 (explorer_circle) of the named variants at the Params and Physics a folder recorded."""
+  with open(os.path.join(out_dir, "calibration.json")) as f:
+    recorded = json.load(f)["config"]
+  base = Params(**recorded["params"])
+  physics = Physics(**{k: tuple(v) if isinstance(v, list) else v
+                       for k, v in recorded["physics"].items()})
+  by_params = {}
+  for v in recorded["variants"]:
+    if v["name"] in variants:
+      by_params.setdefault(dataclasses.replace(base, **v["params"]), []).append(v["name"])
+  out = {}
+  for params, names in by_params.items():
+    circle = explorer_circle(params, physics, seeds=range(seeds))
+    out.update({name: circle for name in names})
+  return out
 
 
 # --- scoring --------------------------------------------------------------------------------
@@ -523,18 +552,21 @@ def write_outputs(out_dir: str, cells: pd.DataFrame, measure: str, b1: dict,
   cells.to_csv(os.path.join(out_dir, "cells.csv"), index=False)
   scores = score_all(cells, measure)
   scores.to_csv(os.path.join(out_dir, "score.csv"), index=False)
+  other = next(m for m in MEASURES if m != measure)
+  other_held = score_all(cells, other).groupby("variant")["holds"].sum()
   variants = list(dict.fromkeys(cells["variant"]))
   lines = [f"# Calibration: chain formation against the thesis (section 4.2)", "",
            f"{meta['seeds']} seeds per cell, {meta['steps']:,} steps, {meta['grid']} x "
            f"{meta['grid']} grid, 5 and 10 robots, 3 strategies; distance measure: `{measure}`; ran on {meta['device']} at "
            f"commit {meta['commit']}. Claims and their tests: docs/calibration.md.", "",
-           "| variant | claims held | B1: s per circle (thesis 10-15) | held |",
-           "|---|---|---|---|"]
+           f"| variant | claims held | held with the `{other}` measure | B1: s per circle "
+           "(thesis 10-15) | held |", "|---|---|---|---|---|"]
   for v in variants:
     sub = scores[scores.variant == v]
-    t, se, r = b1.get(v, (math.nan, math.nan, math.nan))
-    lines.append(f"| {v} | **{int(sub.holds.sum())}** of {len(sub)} | {t:.1f} +- {se:.1f} "
-                 f"(radius {r:.2f} m) | {' '.join(c for c, h in zip(sub.claim, sub.holds) if h)} |")
+    circle = (f"{b1[v][0]:.1f} +- {b1[v][1]:.2f} (radius {b1[v][2]:.2f} m)" if v in b1
+              else "not measured")
+    lines.append(f"| {v} | **{int(sub.holds.sum())}** of {len(sub)} | {int(other_held[v])} | "
+                 f"{circle} | {' '.join(c for c, h in zip(sub.claim, sub.holds) if h)} |")
   for v in variants:
     lines += ["", f"## {v}", "", "| claim | value | SE | holds | detail |", "|---|---|---|---|---|"]
     for row in scores[scores.variant == v].itertuples():

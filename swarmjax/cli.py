@@ -3,6 +3,7 @@ from tables) and ``swarmjax snapshot`` (a picture of one trial)."""
 
 import argparse
 import dataclasses
+import json
 import os
 import sys
 
@@ -175,12 +176,17 @@ def build_parser() -> argparse.ArgumentParser:
   cal.add_argument("--grid", type=parse_list(float, "--grid"),
                    default=",".join(map(str, cfg.GRID_PROBABILITIES)),
                    help="probabilities for both axes")
-  cal.add_argument("--measure", default="connected", choices=("connected", "any_lit"),
-                   help="distance of the D claims: farthest connected member, or any lit one")
+  cal.add_argument("--measure", default="any_lit", choices=("any_lit", "connected"),
+                   help="distance of the D claims: farthest lit member (the thesis's 'farthest "
+                   "member of a chain'), or farthest member linked to the nest")
   cal.add_argument("--b1-seeds", type=int, default=8, help="seeds of the B1 scene")
   cal.add_argument("--chunk", type=int, help="trials per compiled batch (default: sized to the "
                    "device's memory)")
   cal.add_argument("--out", help="output folder (default: results/calibration/<variants>)")
+  cal.add_argument("--score-only", action="store_true",
+                   help="run nothing: score the variants whose chunks in --out cover every robot "
+                   "count (an interrupted run, say), with B1 measured at the parameters the folder "
+                   "recorded")
 
   snap = sub.add_parser("snapshot", help="top-down pictures of one trial (PNG)",
                         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
@@ -295,6 +301,21 @@ def calibrate(args):
   from swarmjax import calibration as cal
   out = args.out or os.path.join("results", "calibration", args.variants)
   require_writable_folder(out, "--out")
+  if args.score_only:
+    trials = cal.read_chunks(out)
+    done = trials[trials["complete"]]
+    if done.empty:
+      raise ValueError(f"no variant in {out!r} has chunks for every robot count yet")
+    meta = {"seeds": done["seed"].nunique(), "steps": json.load(open(
+        os.path.join(out, "calibration.json")))["config"]["steps"],
+            "grid": done["p_expl_chain"].nunique(), "commit": ", ".join(sorted(set(done["commit"]))),
+            "device": ", ".join(sorted(set(done["device"])))}
+    left = sorted(set(trials["variant"]) - set(done["variant"]))
+    b1 = cal.recorded_circles(out, set(done["variant"]), args.b1_seeds)
+    scores = cal.write_outputs(out, cal.cell_table(done), args.measure, b1, meta)
+    print(f"scored {done['variant'].nunique()} variants from chunks"
+          + (f"; not scored (a robot count missing): {', '.join(left)}" if left else ""))
+    return scores
   config = cal.CalibrationConfig(variants=tuple(cal.VARIANT_SETS[args.variants]()),
                                  robots=args.robots, grid=args.grid, seeds=args.seeds,
                                  steps=args.steps)
