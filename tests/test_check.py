@@ -133,3 +133,10 @@ def test_a_table_with_an_unreadable_config_is_reported_not_raised(sweep_copy):
   meta["config"] = {"steps": 300}  # no params, no physics: not a config of any version
   write_parquet(pd.read_parquet(path), path, meta)
   assert any("another config" in p for p in check_sweep(sweep_copy).problems)
+
+
+def test_the_readmes_command_for_the_first_grids_config_gives_it():
+  args = cli.build_parser().parse_args(
+      ["sweep", "--model", "leave_rule=only_previous", "--param", "v_max=0.075", "--param",
+       "camera_colour_noise=0.01"])
+  assert cli.sweep_config(args).to_json() == stored_config(FULL_GRID_V1)
