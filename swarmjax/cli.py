@@ -358,7 +358,9 @@ def snapshot(args):
   title = (f"{args.strategy}, {args.robots} robots, seed {args.seed}, P expl->chain "
            f"{args.p_expl_chain}, P chain->expl {args.p_chain_expl}")
   plot.snapshots(one, setup, sj.Params(), steps, args.out, title)
-  print(f"{args.out}: chains {int(outcome.n_chains[0])}, longest {int(outcome.chain_length[0])} "
+  timeline = args.out[:-len(".png")] + "-timeline.png"
+  plot.timeline(one, sj.Params(), timeline, title)
+  print(f"{args.out} and {timeline}: chains {int(outcome.n_chains[0])}, longest {int(outcome.chain_length[0])} "
         f"members, max distance {float(outcome.max_distance[0]):.2f} m")
 
 

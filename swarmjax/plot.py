@@ -67,3 +67,39 @@ def snapshots(trace: Trace, setup: Setup, params: Params, steps, path, title: st
   fig.tight_layout()
   fig.savefig(path, dpi=110)
   plt.close(fig)
+
+
+STATE_COLOURS = ("0.75", "0.45", "tab:orange", "tab:purple", "tab:red", "black")
+
+
+def timeline(trace: Trace, params: Params, path: str, title: str = "") -> None:
+  """Saves the diagnostics of one trial over time to ``path`` (PNG): robots per state (stacked),
+  lit and connected members, and the steps where a connected member lost its link."""
+  import matplotlib
+  matplotlib.use("Agg")
+  import matplotlib.pyplot as plt
+
+  state = trace.ctrl.state
+  t = np.arange(state.shape[0]) * params.t_control
+  lit = np.isin(state, CHAIN_STATES) & trace.ctrl.positioned
+  connected = trace.connected
+  breaks = (connected[:-1] & ~connected[1:] & lit[1:]).sum(1)
+  fig, (top, bottom) = plt.subplots(2, 1, figsize=(9, 5.2), sharex=True, constrained_layout=True)
+  counts = np.stack([(state == s).sum(1) for s in State])
+  top.stackplot(t, counts, colors=STATE_COLOURS, labels=[s.name.lower() for s in State])
+  top.set_ylabel("robots")
+  top.set_ylim(0, state.shape[1])
+  top.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=8, frameon=False)
+  bottom.plot(t, lit.sum(1), color="tab:blue", label="lit members")
+  bottom.plot(t, connected.sum(1), color="tab:green", label="connected to the nest")
+  at = np.flatnonzero(breaks)
+  bottom.plot(t[1:][at], np.full(at.size, -0.4), "|", color="tab:red", ms=6,
+              label=f"link lost ({int(breaks.sum())})")
+  bottom.set_ylim(-0.8, state.shape[1] + 0.3)
+  bottom.set_ylabel("members")
+  bottom.set_xlabel("time (s)")
+  bottom.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=8, frameon=False)
+  if title:
+    top.set_title(title)
+  fig.savefig(path, dpi=110)
+  plt.close(fig)

@@ -58,7 +58,8 @@ class Trace(NamedTuple):
 
   pose (T, n, 3); ctrl: the Controller registers, each (T, n); row: table row that fired at the
   step (T, n) (-1 none); wheels (T, n, 2); min_gap (T,) smallest body gap over the step's
-  substeps (m, negative = overlap); seen (T, n, n_obj) noise-free visibility.
+  substeps (m, negative = overlap); seen (T, n, n_obj) noise-free visibility; connected (T, n)
+  lit members linked to the nest.
   """
 
   pose: jax.Array
@@ -67,6 +68,7 @@ class Trace(NamedTuple):
   wheels: jax.Array
   min_gap: jax.Array
   seen: jax.Array
+  connected: jax.Array
 
 
 class Outcome(NamedTuple):
@@ -259,7 +261,7 @@ def step(carry: Carry, t, mjx_model, run_key, knobs: Knobs, w: World, record: bo
       link_breaks=carry.link_breaks + (carry.connected & ~connected & is_lit).sum(),
       transitions=carry.transitions + (fired_cond[:, None] == jnp.arange(len(Cond))).sum(0))
   trace = Trace(pose=pose, ctrl=ctrl, row=rows, wheels=wheels, min_gap=gap,
-                seen=truth.seen) if record else None
+                seen=truth.seen, connected=connected) if record else None
   return new, trace
 
 

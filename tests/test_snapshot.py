@@ -13,6 +13,8 @@ def test_snapshot_writes_a_png_with_the_panels(tmp_path, capsys):
   height, width = image.shape[:2]
   assert width > 2.5 * height  # three panels side by side
   assert "chains" in capsys.readouterr().out
+  timeline = matplotlib.image.imread(tmp_path / "trial-timeline.png")
+  assert timeline.shape[1] > timeline.shape[0]  # the diagnostics over time, beside it
 
 
 def test_snapshot_refuses_bad_input(tmp_path, capsys):
