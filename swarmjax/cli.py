@@ -272,6 +272,10 @@ def main(argv=None) -> int:
   except ValueError as error:
     print(f"swarmjax {args.command}: error: {error}", file=sys.stderr)
     return 2
+  except KeyboardInterrupt:
+    print(f"swarmjax {args.command}: stopped at once; what was finished is kept; run the same "
+          "command again to carry on", file=sys.stderr)
+    return 130
   return 0
 
 

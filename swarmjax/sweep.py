@@ -9,13 +9,17 @@ Layout of an output folder:
 Every file is written to a temporary name and renamed, so a killed run leaves only whole files.
 """
 
+import contextlib
 import dataclasses
 import json
 import math
 import os
 import shutil
+import signal
+import socket
 import subprocess
 import sys
+import threading
 import time
 from typing import Optional
 
@@ -283,9 +287,23 @@ def read_csv_metadata(path: str) -> dict:
   return json.loads(first[len(prefix):]) if first.startswith(prefix) else {}
 
 
+def manifest_tables(out_dir: str) -> Optional[list]:
+  """The setup tables (``<setup_id>.parquet``) a sweep folder's manifest names; None without a
+  readable manifest."""
+  try:
+    return [f"{spec.setup_id}.parquet"
+            for spec in SweepConfig.from_json(stored_config(out_dir)).setups()]
+  except (TypeError, KeyError, ValueError, AttributeError):
+    return None
+
+
 def read_trials(out_dir: str) -> pd.DataFrame:
-  """All finished setup tables of a sweep folder (or of several process folders) in one frame."""
-  paths = sorted(p for p in os.listdir(out_dir) if p.endswith(".parquet"))
+  """All finished setup tables of a sweep folder in one frame (the tables its manifest names:
+  other files there are left alone)."""
+  names = manifest_tables(out_dir)
+  if names is None:
+    names = [p for p in os.listdir(out_dir) if p.endswith(".parquet")]
+  paths = sorted(p for p in names if os.path.exists(os.path.join(out_dir, p)))
   if not paths:
     raise ValueError(f"no trial tables (*.parquet) in {out_dir!r}")
   return pd.concat([pd.read_parquet(os.path.join(out_dir, p)) for p in paths],
@@ -301,8 +319,11 @@ class Deadline:
     self.limit, self.start = limit, time.monotonic()
     self.last_run, self.last_compile = 0.0, 0.0
     self.reached = False
+    self.interrupted = False  # Ctrl-C: stop before the next chunk
 
   def allows(self, needs_compile: bool) -> bool:
+    if self.interrupted:
+      return False
     if self.limit is None:
       return True
     expected = self.last_run + (self.last_compile if needs_compile else 0.0)
@@ -323,18 +344,25 @@ def run_sweep(config: SweepConfig, out_dir: str, overwrite: bool = False,
   chunks complete merges them, and the summary and report are written once every setup is.
   """
   process, n_processes = jax.process_index(), jax.process_count()
-  check_out_dir(out_dir, config, overwrite)
   if chunk is not None and chunk < 1:
     raise ValueError(f"chunk must be >= 1, got {chunk}")
   if time_limit is not None and not time_limit >= 0:
     raise ValueError(f"time limit must be >= 0 seconds, got {time_limit}")
-  deadline = Deadline(time_limit)
   if overwrite and n_processes > 1:
     raise ValueError("--overwrite cannot be combined with several processes: clear the folder "
                      "with one process first")
-  if overwrite and os.path.isdir(out_dir):
-    _clear(out_dir)
+  check_out_dir(out_dir, config, overwrite)
+  deadline = Deadline(time_limit)
   os.makedirs(out_dir, exist_ok=True)
+  with _lock(out_dir, n_processes), _interruptible(deadline):
+    if overwrite:
+      _clear(out_dir)
+    return _run_locked(config, out_dir, chunk, progress, report, time_limit, deadline, process,
+                       n_processes)
+
+
+def _run_locked(config, out_dir, chunk, progress, report, time_limit, deadline, process,
+                n_processes) -> dict:
   manifest = os.path.join(out_dir, "sweep.json")
   if not os.path.exists(manifest):
     tmp = f"{manifest}.tmp-{os.getpid()}"
@@ -360,6 +388,10 @@ def run_sweep(config: SweepConfig, out_dir: str, overwrite: bool = False,
       continue
     timings[spec.setup_id] = _run_setup(spec, config, trials, out_dir, chunk, devices, shard,
                                         replicate, bar, process, n_processes, deadline)
+    if deadline.interrupted:
+      bar.note(f"interrupted: {bar.done}/{bar.total} trials are kept in {out_dir}; run the same "
+               "command again to carry on")
+      return timings
     if deadline.reached:
       bar.note(f"stopped before the time limit of {time_limit:g} s: {bar.done}/{bar.total} "
                "trials done; run the same command again to carry on")
@@ -377,6 +409,72 @@ def run_sweep(config: SweepConfig, out_dir: str, overwrite: bool = False,
     from swarmjax.report import write_report
     write_report(out_dir)
   return timings
+
+
+LOCK = ".lock"
+
+
+@contextlib.contextmanager
+def _lock(out_dir: str, n_processes: int):
+  """Holds ``out_dir/.lock`` (pid and host of this sweep) while a single-process sweep writes
+  there. A lock whose process is gone from this host is taken over; any other is refused.
+  Processes of one jax.distributed sweep share the folder by design and take no lock."""
+  if n_processes > 1:
+    yield
+    return
+  path = os.path.join(out_dir, LOCK)
+  mine = {"pid": os.getpid(), "host": socket.gethostname()}
+  for _ in range(2):
+    try:
+      fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL)
+    except FileExistsError:
+      try:
+        with open(path) as f:
+          owner = json.load(f)
+      except (OSError, ValueError):
+        owner = {}
+      if owner.get("host") == mine["host"] and not _alive(owner.get("pid")):
+        os.remove(path)  # stale: left by a sweep that was killed
+        continue
+      raise ValueError(f"{out_dir!r} is being written by another sweep (pid {owner.get('pid')} "
+                       f"on {owner.get('host')}; lock file {path}); wait for it to end, or "
+                       "remove the lock file if that process is gone") from None
+    with os.fdopen(fd, "w") as f:
+      json.dump(mine, f)
+    break
+  try:
+    yield
+  finally:
+    os.remove(path)
+
+
+def _alive(pid) -> bool:
+  try:
+    os.kill(int(pid), 0)
+  except (OSError, TypeError, ValueError):
+    return False
+  return True
+
+
+@contextlib.contextmanager
+def _interruptible(deadline: Deadline):
+  """The first Ctrl-C lets the running chunk finish and be written, then the sweep stops; a
+  second one stops at once (KeyboardInterrupt)."""
+  if threading.current_thread() is not threading.main_thread():
+    yield
+    return
+
+  def first(signum, frame):
+    deadline.interrupted = True
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    print("\nCtrl-C: stopping after the running chunk (Ctrl-C again to stop at once)",
+          file=sys.stderr, flush=True)
+
+  previous = signal.signal(signal.SIGINT, first)
+  try:
+    yield
+  finally:
+    signal.signal(signal.SIGINT, previous)
 
 
 def _chunk_plan(chunk_dir: str, size: int) -> int:
@@ -513,12 +611,8 @@ def _frame(spec: SetupSpec, config: SweepConfig, rows: pd.DataFrame, outcome) ->
 def _clear(out_dir: str) -> None:
   """Removes what the folder's recorded sweep wrote, and nothing else: the tables of the setups
   its manifest names, the summary, the report, its figures and chunk folders, the manifest."""
-  names = ["summary.csv", "report.md"]
-  try:
-    names += [f"{spec.setup_id}.parquet"
-              for spec in SweepConfig.from_json(stored_config(out_dir)).setups()]
-  except (TypeError, KeyError, ValueError, AttributeError):
-    pass  # no readable manifest: no table can be told from a user's file
+  # Without a readable manifest no table can be told from a user's file: none is removed.
+  names = ["summary.csv", "report.md"] + (manifest_tables(out_dir) or [])
   for name in names + ["sweep.json"]:
     if os.path.isfile(os.path.join(out_dir, name)):
       os.remove(os.path.join(out_dir, name))

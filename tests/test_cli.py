@@ -46,10 +46,10 @@ def test_model_readings_and_their_choices_are_in_the_help():
       in " ".join(text.split())
 
 
-@pytest.mark.parametrize("command", [["sweep", "--preset", "smoke", "--out", "{bad}"],
-                                     ["calibrate", "--out", "{bad}"],
+@pytest.mark.parametrize("command", [["calibrate", "--out", "{bad}"],
                                      ["snapshot", "--out", "{bad}/pic.png"]])
-def test_unwritable_destinations_are_refused_before_any_compute(command, tmp_path, capsys):
+def test_unwritable_destinations_are_refused_before_any_compute(  # sweep: test_sweep.py
+    command, tmp_path, capsys):
   blocker = tmp_path / "a-file"
   blocker.write_text("not a folder")
   argv = [a.format(bad=str(blocker / "out")) for a in command]

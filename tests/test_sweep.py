@@ -241,7 +241,7 @@ def test_unwritable_out_dir_is_refused(tmp_path, capsys):
   blocker = tmp_path / "a-file"
   blocker.write_text("")
   assert main(["sweep", "--preset", "smoke", "--out", str(blocker / "sub")]) == 2
-  assert "cannot write" in capsys.readouterr().err
+  assert "cannot be written" in capsys.readouterr().err
 
 
 def test_summary_leaves_out_and_counts_nan_trials():
@@ -288,3 +288,44 @@ def test_a_folder_recorded_before_matmul_precision_existed_resumes_only_at_defau
   highest = SweepConfig(physics=Physics(matmul_precision="highest"))
   with pytest.raises(ValueError, match="another config"):
     sweep.check_out_dir(str(tmp_path), highest, overwrite=False)
+
+
+def test_ctrl_c_keeps_the_running_chunk_stops_with_one_line_and_resumes(tmp_path, reference,
+                                                                       cache):
+  out = str(tmp_path / "interrupted")
+  first = cli(*TINY, "--out", out, env_extra=cache)
+  chunks = os.path.join(out, ".chunks", "chain_formation-moving-n3")
+  deadline = time.time() + 300
+  while time.time() < deadline and first.poll() is None:
+    if os.path.isdir(chunks) and any(n.endswith(".parquet") for n in os.listdir(chunks)):
+      break
+    time.sleep(0.02)
+  at_signal = len([n for n in os.listdir(chunks) if n.endswith(".parquet")])
+  first.send_signal(signal.SIGINT)
+  _, err = first.communicate(timeout=300)
+  assert first.returncode == 0, err
+  assert "Traceback" not in err and "interrupted:" in err and "carry on" in err
+  done = [n for n in os.listdir(chunks) if n.endswith(".parquet")]
+  assert at_signal <= len(done) < 6  # nothing finished is thrown away; it stopped early
+  assert not os.path.exists(os.path.join(out, sweep.LOCK))
+  second = cli(*TINY, "--out", out, env_extra=cache)
+  _, err = second.communicate(timeout=600)
+  assert second.returncode == 0, err
+  resumed = pd.read_parquet(os.path.join(out, "chain_formation-moving-n3.parquet"))
+  pd.testing.assert_frame_equal(resumed, reference)
+
+
+def test_a_second_sweep_on_a_locked_folder_is_refused_and_a_stale_lock_is_taken_over(tmp_path):
+  config = SweepConfig(experiments=("chain_formation",), strategies=("static",), robots=(2,),
+                       grid=(1.0,), seeds=(0,), steps=5)
+  out = tmp_path / "locked"
+  out.mkdir()
+  lock = out / sweep.LOCK
+  lock.write_text(json.dumps({"pid": os.getpid(), "host": socket.gethostname()}))
+  with pytest.raises(ValueError, match="being written by another sweep"):
+    run_sweep(config, str(out), progress=False, report=False)
+  gone = subprocess.Popen([sys.executable, "-c", "pass"])
+  gone.wait()
+  lock.write_text(json.dumps({"pid": gone.pid, "host": socket.gethostname()}))
+  run_sweep(config, str(out), progress=False, report=False)
+  assert (out / "chain_formation-static-n2.parquet").exists() and not lock.exists()
