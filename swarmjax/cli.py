@@ -244,9 +244,24 @@ def start_distributed(args) -> None:
                              num_processes=args.num_processes, process_id=args.process_id)
 
 
+CACHE_DIR = os.path.join(os.path.expanduser("~"), ".cache", "swarmjax", "jax")
+
+
+def use_compilation_cache() -> None:
+  """Keeps compiled programs on disk (JAX's persistent cache, in CACHE_DIR unless
+  JAX_COMPILATION_CACHE_DIR names another), so a second run of a command skips its compiles;
+  SWARMJAX_NO_CACHE=1 turns it off."""
+  if os.environ.get("SWARMJAX_NO_CACHE") or os.environ.get("JAX_COMPILATION_CACHE_DIR"):
+    return
+  import jax
+  jax.config.update("jax_compilation_cache_dir", CACHE_DIR)
+
+
 def main(argv=None) -> int:
   parser = build_parser()
   args = parser.parse_args(argv)
+  if args.command in ("sweep", "calibrate", "snapshot"):
+    use_compilation_cache()
   try:
     if args.command == "sweep":
       from swarmjax.sweep import run_sweep

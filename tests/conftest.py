@@ -8,6 +8,9 @@ import sys
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(__file__))
+# Commands run in-process must not leave compiled programs in the user's cache
+# (tests/test_cli.py checks the cache in a process of its own).
+os.environ["SWARMJAX_NO_CACHE"] = "1"
 
 import swarmjax as sj  # noqa: E402
 

@@ -1,6 +1,7 @@
 """The command line's surface: --version and --help answer without starting JAX, and the values
 the help texts quote are the package's own."""
 
+import os
 import subprocess
 import sys
 
@@ -55,3 +56,17 @@ def test_unwritable_destinations_are_refused_before_any_compute(  # sweep: test_
   argv = [a.format(bad=str(blocker / "out")) for a in command]
   assert cli.main(argv) == 2
   assert "cannot be written" in capsys.readouterr().err
+
+
+def test_a_command_keeps_its_compiled_programs_for_the_next_run(tmp_path):
+  env = {k: v for k, v in os.environ.items()
+         if k not in ("SWARMJAX_NO_CACHE", "JAX_COMPILATION_CACHE_DIR")}
+  env["HOME"] = str(tmp_path)
+  argv = ["sweep", "--experiment", "chain_formation", "--strategy", "static", "--robots", "2",
+          "--grid", "1.0", "--seeds", "0", "--steps", "5", "--no-report", "--quiet", "--out",
+          str(tmp_path / "out")]
+  run = subprocess.run([sys.executable, "-m", "swarmjax", *argv], env=env, capture_output=True,
+                       text=True, timeout=600)
+  assert run.returncode == 0, run.stderr
+  cache = tmp_path / ".cache" / "swarmjax" / "jax"
+  assert cache.is_dir() and any(cache.iterdir())
