@@ -65,7 +65,12 @@ def check_sweep(out_dir: str, partial: bool = False) -> Report:
       if not partial:
         report.problems.append(f"{setup_id}: table missing")
       continue
-    meta = read_metadata(path)
+    try:
+      meta, frame = read_metadata(path), pd.read_parquet(path)
+    except (OSError, ValueError) as error:  # truncated or not a parquet file
+      report.problems.append(f"{setup_id}: {path} cannot be read ({error}); delete it and rerun "
+                             "the sweep to write it again")
+      continue
     if normalized_config(meta.get("config")) != stored:
       report.problems.append(f"{setup_id}: its metadata holds another config than sweep.json")
     if meta.get("setup_id") != setup_id:
@@ -74,7 +79,6 @@ def check_sweep(out_dir: str, partial: bool = False) -> Report:
     report.commits.update(meta.get("commits", ["unrecorded"]))
     report.compile_s += meta.get("compile_s", 0.0)
     report.run_s += meta.get("run_s", 0.0)
-    frame = pd.read_parquet(path)
     report.problems += [f"{setup_id}: {p}" for p in _check_table(frame, spec, config, expected)]
     report.n_setups += 1
     report.n_trials += len(frame)

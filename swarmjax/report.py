@@ -10,7 +10,7 @@ import pandas as pd
 
 from swarmjax.config import STRATEGIES
 from swarmjax.summary import summarize
-from swarmjax.sweep import read_trials
+from swarmjax.sweep import SweepConfig, metadata, read_trials, stored_config, write_csv
 
 METRICS = {
     "chain_formation": [("n_chains", "number of chains"),
@@ -195,6 +195,11 @@ def write_report(out_dir: str) -> str:
   matplotlib.use("Agg")
   trials = read_trials(out_dir)
   summary = summarize(trials)
+  summary_path = os.path.join(out_dir, "summary.csv")
+  if not os.path.exists(summary_path):  # rebuilt from the tables, as the sweep writes it
+    manifest = stored_config(out_dir)
+    if manifest is not None:
+      write_csv(summary, summary_path, metadata(SweepConfig.from_json(manifest)))
   fig_dir = os.path.join(out_dir, "figures")
   os.makedirs(fig_dir, exist_ok=True)
   lines = ["# swarmjax sweep report", "",

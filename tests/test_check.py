@@ -140,3 +140,25 @@ def test_the_readmes_command_for_the_first_grids_config_gives_it():
       ["sweep", "--model", "leave_rule=only_previous", "--param", "v_max=0.075", "--param",
        "camera_colour_noise=0.01"])
   assert cli.sweep_config(args).to_json() == stored_config(FULL_GRID_V1)
+
+
+def test_a_truncated_table_is_a_problem_that_names_the_file(sweep_copy, capsys):
+  path = os.path.join(sweep_copy, TABLE)
+  with open(path, "rb") as f:
+    head = f.read(500)
+  with open(path, "wb") as f:
+    f.write(head)
+  assert cli.main(["check", sweep_copy]) == 1  # a failed check, not a usage error
+  out = capsys.readouterr().out
+  assert f"{path} cannot be read" in out and "rerun the sweep" in out
+
+
+def test_report_rebuilds_a_missing_summary(sweep_copy):
+  summary = os.path.join(sweep_copy, "summary.csv")
+  with open(summary) as f:
+    before = f.read()
+  os.remove(summary)
+  assert cli.main(["report", sweep_copy]) == 0
+  with open(summary) as f:
+    assert f.read() == before
+  assert check_sweep(sweep_copy).ok
