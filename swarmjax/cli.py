@@ -104,7 +104,8 @@ def build_parser() -> argparse.ArgumentParser:
       description="Runs every selected setup over the probability grid and seed list. With no "
       "options: the thesis's full design, 24 setups x 10 x 10 pairs x 100 seeds, 10,000 steps.")
   sweep.add_argument("--experiment", type=parse_list(str, "--experiment"),
-                     help=f"experiments (default: {','.join(full.experiments)})")
+                     help="experiments, comma-separated, of chain_formation, goal_search "
+                     f"(default: {','.join(full.experiments)})")
   sweep.add_argument("--strategy", type=parse_list(str, "--strategy"),
                      help=f"strategies (default: {','.join(full.strategies)})")
   sweep.add_argument("--robots", type=parse_list(int, "--robots"),
@@ -190,16 +191,19 @@ def build_parser() -> argparse.ArgumentParser:
 
   snap = sub.add_parser("snapshot", help="top-down pictures of one trial (PNG)",
                         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-  snap.add_argument("--strategy", default="moving", choices=cfg.STRATEGIES)
-  snap.add_argument("--robots", type=int, default=5)
+  snap.add_argument("--strategy", default="moving", choices=cfg.STRATEGIES,
+                    help="chain strategy")
+  snap.add_argument("--robots", type=int, default=5, help="group size")
   snap.add_argument("--prey-distance", type=float, default=None,
                     help="cm from the nest's edge to the prey's edge (none: no prey)")
-  snap.add_argument("--steps", type=int, default=3000)
-  snap.add_argument("--seed", type=int, default=0)
-  snap.add_argument("--p-expl-chain", type=float, default=0.01)
-  snap.add_argument("--p-chain-expl", type=float, default=0.001)
+  snap.add_argument("--steps", type=int, default=3000, help="control steps, 0.1 s each")
+  snap.add_argument("--seed", type=int, default=0, help="seed of the placement and every draw")
+  snap.add_argument("--p-expl-chain", type=float, default=0.01, help="P expl->chain")
+  snap.add_argument("--p-chain-expl", type=float, default=0.001, help="P chain->expl")
   snap.add_argument("--panels", type=int, default=5, help="snapshots, evenly spaced in time")
-  snap.add_argument("--out", default=os.path.join("results", "figures", "trial.png"))
+  snap.add_argument("--out", default=os.path.join("results", "figures", "trial.png"),
+                    help="PNG of the panels; the diagnostics over time go beside it, "
+                    "as <name>-timeline.png")
   return parser
 
 
@@ -362,6 +366,9 @@ def snapshot(args):
 
   import swarmjax as sj
   from swarmjax import plot
+  if args.prey_distance is not None and not args.prey_distance > 0:
+    raise ValueError(f"--prey-distance {args.prey_distance:g} cm: the prey must lie outside the "
+                     "nest (nest edge to prey edge > 0 cm)")
   prey = None if args.prey_distance is None else args.prey_distance / 100
   setup = sj.Setup(args.robots, args.strategy, prey)
   if args.panels < 1:

@@ -22,4 +22,4 @@ def test_snapshot_refuses_bad_input(tmp_path, capsys):
   assert main(["snapshot", "--robots", "0", "--out", str(path)]) == 2
   assert "n_robots" in capsys.readouterr().err and not path.exists()
   assert main(["snapshot", "--prey-distance", "-5", "--out", str(path)]) == 2
-  assert "prey" in capsys.readouterr().err and not path.exists()
+  assert "-5 cm" in capsys.readouterr().err and not path.exists()  # in the unit typed
