@@ -98,8 +98,9 @@ def test_best_pairs_ranks_by_success_then_completion_time():
   assert best["p_expl_chain"].tolist() == [1.0, 0.01]
 
 
-def test_sigkill_then_resume_gives_the_uninterrupted_tables(tmp_path, reference, cache):
-  out = str(tmp_path / "killed")
+def start_and_wait_for_a_chunk(out, cache):
+  """(process, chunk folder) of the tiny sweep started into ``out``, once its first chunk is
+  written (or it ended)."""
   first = cli(*TINY, "--out", out, env_extra=cache)
   chunks = os.path.join(out, ".chunks", "chain_formation-moving-n3")
   deadline = time.time() + 300
@@ -107,6 +108,12 @@ def test_sigkill_then_resume_gives_the_uninterrupted_tables(tmp_path, reference,
     if os.path.isdir(chunks) and any(n.endswith(".parquet") for n in os.listdir(chunks)):
       break
     time.sleep(0.02)
+  return first, chunks
+
+
+def test_sigkill_then_resume_gives_the_uninterrupted_tables(tmp_path, reference, cache):
+  out = str(tmp_path / "killed")
+  first, chunks = start_and_wait_for_a_chunk(out, cache)
   first.send_signal(signal.SIGKILL)
   first.wait()
   assert first.returncode == -signal.SIGKILL
@@ -293,13 +300,7 @@ def test_a_folder_recorded_before_matmul_precision_existed_resumes_only_at_defau
 def test_ctrl_c_keeps_the_running_chunk_stops_with_one_line_and_resumes(tmp_path, reference,
                                                                        cache):
   out = str(tmp_path / "interrupted")
-  first = cli(*TINY, "--out", out, env_extra=cache)
-  chunks = os.path.join(out, ".chunks", "chain_formation-moving-n3")
-  deadline = time.time() + 300
-  while time.time() < deadline and first.poll() is None:
-    if os.path.isdir(chunks) and any(n.endswith(".parquet") for n in os.listdir(chunks)):
-      break
-    time.sleep(0.02)
+  first, chunks = start_and_wait_for_a_chunk(out, cache)
   at_signal = len([n for n in os.listdir(chunks) if n.endswith(".parquet")])
   first.send_signal(signal.SIGINT)
   _, err = first.communicate(timeout=300)
