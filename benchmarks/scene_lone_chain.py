@@ -3,7 +3,8 @@ join, no probabilistic leave), default noise: does it keep its links? Prints, pe
 chain length and seed: merges (condition 3 firing), link breaks, members connected and lit at
 the end, and the angle the tail swept round the nest (clockwise negative).
 
-    python benchmarks/scene_lone_chain.py --members 6 9 --seconds 300 --seeds 2
+    python benchmarks/scene_lone_chain.py --members 6 9 --seconds 300 --seeds 2 \
+        [--param g_mp_last=0.7]
 """
 
 import argparse
@@ -15,24 +16,8 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 import numpy as np  # noqa: E402
 
 import swarmjax as sj  # noqa: E402
-from swarmjax.codes import CHAIN_COLOURS, State  # noqa: E402
-from swarmjax.controller import Cond, Controller  # noqa: E402
-
-
-def straight_chain(n: int, params: sj.Params):
-  """(pose (n, 3), Controller): n lit members along +x, each 2 cm beyond d_chain of the one
-  before (the first of the nest), headings along +y, the last one CHAIN_LAST."""
-  gap = params.d_chain + 0.02
-  x = params.r_nest + gap + np.arange(n) * (params.r_sbot + gap)
-  pose = np.stack([x, np.zeros(n), np.full(n, np.pi / 2)], -1)
-  state = np.full(n, State.CHAIN_NOT_LAST, np.int32)
-  state[-1] = State.CHAIN_LAST
-  ctrl = Controller(state=state, colour=np.array([CHAIN_COLOURS[k % 3] for k in range(n)],
-                                                 np.int32),
-                    positioned=np.ones(n, bool), saved=np.zeros(n, np.int32),
-                    anchor=np.array([n, *range(n - 1)], np.int32),
-                    join_step=np.arange(n, dtype=np.int32))
-  return pose, ctrl
+from swarmjax.calibration import straight_chain  # noqa: E402
+from swarmjax.controller import Cond  # noqa: E402
 
 
 def main() -> None:
@@ -41,8 +26,10 @@ def main() -> None:
   ap.add_argument("--strategies", nargs="+", default=["moving", "aligning"])
   ap.add_argument("--seconds", type=float, default=300.0)
   ap.add_argument("--seeds", type=int, default=2)
+  ap.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
+                  help="a Params override, e.g. g_mp_last=0.7")
   args = ap.parse_args()
-  params = sj.Params()
+  params = sj.Params(**{k: float(v) for k, v in (p.split("=") for p in args.param)})
   steps = int(round(args.seconds / params.t_control))
   print("members strategy seed merges link_breaks connected lit tail_sweep_deg")
   for n in args.members:
@@ -50,7 +37,7 @@ def main() -> None:
     for strategy in args.strategies:
       for seed in range(args.seeds):
         outcome, trace = sj.run_scenario(sj.Setup(n, strategy), pose, ctrl, steps, seed=seed,
-                                         p_expl_chain=1e-9, p_chain_expl=1e-9)
+                                         p_expl_chain=1e-9, p_chain_expl=1e-9, params=params)
         tail = np.unwrap(np.arctan2(trace.pose[:, -1, 1], trace.pose[:, -1, 0]))
         print(n, strategy, seed, int(outcome.transitions[Cond.MERGE]), int(outcome.link_breaks),
               int(outcome.n_connected), int(outcome.n_lit),

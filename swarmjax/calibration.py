@@ -82,6 +82,7 @@ VARIANT_SETS = {
 # (a one-at-a-time set skips the base's own).
 SENSITIVITY_PARAMS = {
     "v_max": (0.075, 0.15),  # Table 3.3's 7.5 cm/s against B1's 10-15 s circle
+    "g_mp_last": (0.35, 0.7),  # 3.4.3.2's 0.7 against B2's one circle in five minutes
     "camera_colour_noise": (0.0, 0.001, 0.01),  # the thesis: "some noise"
     "camera_distance_noise": (0.0, 0.02),
 }
@@ -214,8 +215,15 @@ def read_chunks(out_dir: str) -> pd.DataFrame:
   return trials.assign(complete=trials["variant"].map(counts == trials["n_robots"].nunique()))
 
 
-def recorded_circles(out_dir: str, variants, seeds: int = 8) -> dict:
-  """B1 (explorer_circle) of the named variants at the Params and Physics a folder recorded."""
+def scenes(params: Params, physics: Physics = Physics(), seeds: int = 8) -> dict:
+  """The scripted behaviour claims at ``params``: B1 (explorer_circle, ``seeds`` seeds) and B2
+  (chain_turns, 2 seeds)."""
+  return {"B1": explorer_circle(params, physics, seeds=range(seeds)),
+          "B2": chain_turns(params, physics)}
+
+
+def recorded_scenes(out_dir: str, variants, seeds: int = 8) -> dict:
+  """scenes() of the named variants at the Params and Physics a folder recorded."""
   with open(os.path.join(out_dir, "calibration.json")) as f:
     recorded = json.load(f)["config"]
   base = Params(**recorded["params"])
@@ -227,8 +235,8 @@ def recorded_circles(out_dir: str, variants, seeds: int = 8) -> dict:
       by_params.setdefault(dataclasses.replace(base, **v["params"]), []).append(v["name"])
   out = {}
   for params, names in by_params.items():
-    circle = explorer_circle(params, physics, seeds=range(seeds))
-    out.update({name: circle for name in names})
+    measured = scenes(params, physics, seeds)
+    out.update({name: measured for name in names})
   return out
 
 
@@ -543,11 +551,11 @@ def explorer_circle(params: Params = Params(), physics: Physics = Physics(), see
 
 
 # --- what a calibration folder holds -----------------------------------------------------------
-def write_outputs(out_dir: str, cells: pd.DataFrame, measure: str, b1: dict,
+def write_outputs(out_dir: str, cells: pd.DataFrame, measure: str, measured: dict,
                   meta: dict) -> pd.DataFrame:
   """cells.csv, score.csv, score.md and score.png in ``out_dir``; returns the score table.
 
-  b1: variant name -> (seconds per circle, SE, radius m); meta: card, commit, seeds, steps.
+  measured: variant name -> scenes(); meta: card, commit, seeds, steps.
   """
   cells.to_csv(os.path.join(out_dir, "cells.csv"), index=False)
   scores = score_all(cells, measure)
@@ -560,13 +568,17 @@ def write_outputs(out_dir: str, cells: pd.DataFrame, measure: str, b1: dict,
            f"{meta['grid']} grid, 5 and 10 robots, 3 strategies; distance measure: `{measure}`; ran on {meta['device']} at "
            f"commit {meta['commit']}. Claims and their tests: docs/calibration.md.", "",
            f"| variant | claims held | held with the `{other}` measure | B1: s per circle "
-           "(thesis 10-15) | held |", "|---|---|---|---|---|"]
+           "(thesis 10-15) | B2: circles in 300 s (thesis ~1) | held |",
+           "|---|---|---|---|---|---|"]
   for v in variants:
     sub = scores[scores.variant == v]
-    circle = (f"{b1[v][0]:.1f} +- {b1[v][1]:.2f} (radius {b1[v][2]:.2f} m)" if v in b1
-              else "not measured")
+    if v in measured:
+      (t, t_se, radius), (turns, turns_se, _) = measured[v]["B1"], measured[v]["B2"]
+      b1, b2 = f"{t:.1f} +- {t_se:.2f} (radius {radius:.2f} m)", f"{turns:.2f} +- {turns_se:.2f}"
+    else:
+      b1 = b2 = "not measured"
     lines.append(f"| {v} | **{int(sub.holds.sum())}** of {len(sub)} | {int(other_held[v])} | "
-                 f"{circle} | {' '.join(c for c, h in zip(sub.claim, sub.holds) if h)} |")
+                 f"{b1} | {b2} | {' '.join(c for c, h in zip(sub.claim, sub.holds) if h)} |")
   for v in variants:
     lines += ["", f"## {v}", "", "| claim | value | SE | holds | detail |", "|---|---|---|---|---|"]
     for row in scores[scores.variant == v].itertuples():
@@ -601,6 +613,46 @@ def score_figure(scores: pd.DataFrame, path: str) -> None:
   ax.set_title("claims that hold (green) per variant; cell text: the measured value")
   fig.savefig(path, dpi=130)
   plt.close(fig)
+
+
+# --- B2: a lone moving chain of three turning round the nest ------------------------------
+def straight_chain(n: int, params: Params = Params()):
+  """(pose (n, 3), Controller): n lit members along +x from the nest, each 2 cm beyond d_chain
+  of the one before, headings along +y, colours blue-green-red..., the last one CHAIN_LAST."""
+  from swarmjax.codes import CHAIN_COLOURS, State
+  from swarmjax.controller import Controller
+  gap = params.d_chain + 0.02
+  x = params.r_nest + gap + np.arange(n) * (params.r_sbot + gap)
+  pose = np.stack([x, np.zeros(n), np.full(n, np.pi / 2)], -1)
+  state = np.full(n, State.CHAIN_NOT_LAST, np.int32)
+  state[-1] = State.CHAIN_LAST
+  ctrl = Controller(state=state, colour=np.array([CHAIN_COLOURS[k % 3] for k in range(n)],
+                                                 np.int32),
+                    positioned=np.ones(n, bool), saved=np.zeros(n, np.int32),
+                    anchor=np.array([n, *range(n - 1)], np.int32),
+                    join_step=np.arange(n, dtype=np.int32))
+  return pose, ctrl
+
+
+def chain_turns(params: Params = Params(), physics: Physics = Physics(), seeds=range(2),
+                seconds: float = 300.0):
+  """Circles a lone moving chain of three (no explorers, no joins, no probabilistic leaves)
+  makes round the nest in ``seconds`` (thesis, B2: a whole one in five minutes), measured at its
+  tail. Returns (mean circles, SE over seeds, members still connected at the end, mean)."""
+  from swarmjax.batch import run_scenario
+  pose, ctrl = straight_chain(3, params)
+  steps = int(round(seconds / params.t_control))
+  turns, connected = [], []
+  for seed in seeds:
+    outcome, trace = run_scenario(cfg.Setup(3, "moving"), pose, ctrl, steps, seed=int(seed),
+                                  p_expl_chain=1e-9, p_chain_expl=1e-9, params=params,
+                                  physics=physics)
+    angle = np.unwrap(np.arctan2(trace.pose[:, -1, 1], trace.pose[:, -1, 0]))
+    turns.append(abs(angle[-1] - angle[0]) / (2 * math.pi))
+    connected.append(int(outcome.n_connected))
+  turns = np.array(turns)
+  return float(turns.mean()), float(turns.std(ddof=1) / math.sqrt(len(turns))), \
+      float(np.mean(connected))
 
 
 def _write_json(path, obj):

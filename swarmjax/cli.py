@@ -165,7 +165,8 @@ def build_parser() -> argparse.ArgumentParser:
       description="Runs the chain-formation design (strategies x robot counts x grid x seeds) "
       "for a set of model variants in one compiled batch per robot count, and scores each "
       "variant claim by claim (C1-C7, D1-D8) against what the thesis reports; B1 (an explorer's "
-      "circle around the nest) from a scripted scene. Resumable; docs/calibration.md.")
+      "circle around the nest) and B2 (a lone chain of three turning) from scripted scenes. "
+      "Resumable; docs/calibration.md.")
   cal.add_argument("--variants", default="defaults", choices=sorted(CALIBRATION_SETS),
                    help="defaults: the current model; compare: the first grid's model (v1) and "
                    "the current one; sensitivity: v1 and every option changed one at a time; "
@@ -180,7 +181,7 @@ def build_parser() -> argparse.ArgumentParser:
   cal.add_argument("--measure", default="any_lit", choices=("any_lit", "connected"),
                    help="distance of the D claims: farthest lit member (the thesis's 'farthest "
                    "member of a chain'), or farthest member linked to the nest")
-  cal.add_argument("--b1-seeds", type=int, default=8, help="seeds of the B1 scene")
+  cal.add_argument("--b1-seeds", type=int, default=8, help="seeds of the B1 scene (B2: 2)")
   cal.add_argument("--chunk", type=int, help="trials per compiled batch (default: sized to the "
                    "device's memory)")
   cal.add_argument("--out", help="output folder (default: results/calibration/<variants>)")
@@ -334,8 +335,8 @@ def calibrate(args):
             "grid": done["p_expl_chain"].nunique(), "commit": ", ".join(sorted(set(done["commit"]))),
             "device": ", ".join(sorted(set(done["device"])))}
     left = sorted(set(trials["variant"]) - set(done["variant"]))
-    b1 = cal.recorded_circles(out, set(done["variant"]), args.b1_seeds)
-    scores = cal.write_outputs(out, cal.cell_table(done), args.measure, b1, meta)
+    measured = cal.recorded_scenes(out, set(done["variant"]), args.b1_seeds)
+    scores = cal.write_outputs(out, cal.cell_table(done), args.measure, measured, meta)
     print(f"scored {done['variant'].nunique()} variants from chunks"
           + (f"; not scored (a robot count missing): {', '.join(left)}" if left else ""))
     return scores
@@ -346,17 +347,18 @@ def calibrate(args):
     raise ValueError("--b1-seeds must be >= 2")
   trials = cal.run_calibration(config, out, chunk=args.chunk,
                                progress=lambda text: print(text, flush=True))
-  b1 = {}
+  measured = {}
   for params, variants in config.groups().items():
-    circle = cal.explorer_circle(params, seeds=range(args.b1_seeds))
-    b1.update({v.name: circle for v in variants})
+    found = cal.scenes(params, config.physics, args.b1_seeds)
+    measured.update({v.name: found for v in variants})
   meta = {"seeds": len(config.seeds), "steps": config.steps, "grid": len(config.grid),
           "commit": trials["commit"].iloc[0],
           "device": f"{jax.device_count()} x {jax.devices()[0].device_kind}"}
-  scores = cal.write_outputs(out, cal.cell_table(trials), args.measure, b1, meta)
+  scores = cal.write_outputs(out, cal.cell_table(trials), args.measure, measured, meta)
   for name, sub in scores.groupby("variant", sort=False):
     print(f"{name}: {int(sub.holds.sum())} of {len(sub)} claims hold "
-          f"({' '.join(sub.claim[sub.holds])}); B1 {b1[name][0]:.1f} s per circle")
+          f"({' '.join(sub.claim[sub.holds])}); B1 {measured[name]['B1'][0]:.1f} s per circle, "
+          f"B2 {measured[name]['B2'][0]:.2f} circles in 300 s")
   print(f"score.md, score.csv, cells.csv, score.png in {out}")
 
 

@@ -99,7 +99,10 @@ class Params:
   g_ac: float = 1.0
   g_al: float = 1.0
   g_me: float = 1.0
-  g_mp_last: float = 0.7  # move perpendicular of the last member, moving strategy
+  # Move perpendicular of the moving strategy's last member: 3.4.3.2 prints 0.7, but with it a
+  # lone chain of three turns twice in five minutes where the thesis reports once (B2) and
+  # longer chains fold (docs/calibration.md); 0.35 turns it 0.86 times.
+  g_mp_last: float = 0.35
   camera_bins: int = 360
   n_proximity: int = 16
   proximity_range: float = 0.10  # from the body edge
@@ -152,7 +155,8 @@ class Params:
 
 
 # Values of the first full grid for the fields whose default the calibration may move.
-V1_PARAM_VALUES = {"v_max": 0.075, "camera_colour_noise": 0.01, "camera_distance_noise": 0.02}
+V1_PARAM_VALUES = {"v_max": 0.075, "camera_colour_noise": 0.01, "camera_distance_noise": 0.02,
+                   "g_mp_last": 0.7}
 
 MATMUL_PRECISIONS = ("default", "high", "highest")
 

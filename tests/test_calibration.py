@@ -118,3 +118,15 @@ def test_run_resumes_from_its_chunks_and_refuses_another_config(tmp_path):
                                 seeds=(0, 1), steps=4)
   with pytest.raises(ValueError, match="another config"):
     cal.run_calibration(other, out, chunk=16, progress=lambda _: None)
+
+
+def test_b2_a_lone_moving_chain_of_three_turns_about_once_in_five_minutes_and_holds():
+  turns, _, connected = cal.chain_turns()
+  assert 0.6 < turns < 1.4  # the thesis: a whole circle; with g_mp_last 0.7 it makes two
+  assert connected == 3
+
+
+def test_b1_an_explorer_circles_the_nest_at_its_distance():
+  seconds, _, radius = cal.explorer_circle(seeds=range(2))
+  assert abs(radius - (0.12 + 0.15)) < 0.06  # d_expl from the nest's rim, a little outside
+  assert 25 < seconds < 35  # measured 30.2 s at 7.5 cm/s; the thesis's 10-15 s is not reached
