@@ -3,7 +3,7 @@
 import numpy as np
 
 from swarmjax import world
-from swarmjax.codes import Colour, State
+from swarmjax.codes import CHAIN_COLOURS, Colour, State
 from swarmjax.config import Params, Setup
 from swarmjax.trial import Trace
 
@@ -29,10 +29,11 @@ def snapshots(trace: Trace, setup: Setup, params: Params, steps, path, title: st
   import matplotlib
   matplotlib.use("Agg")
   import matplotlib.pyplot as plt
+  from matplotlib.lines import Line2D
   from matplotlib.patches import Circle
 
   steps = list(steps)
-  fig, axes = plt.subplots(1, len(steps), figsize=(3.6 * len(steps), 3.9), squeeze=False)
+  fig, axes = plt.subplots(1, len(steps), figsize=(3.6 * len(steps), 4.2), squeeze=False)
   xy = trace.pose[..., :2]
   prey = world.prey_position(setup, params)
   lo = min(xy[..., 0].min(), xy[..., 1].min(), -1.0) - 0.2
@@ -62,9 +63,22 @@ def snapshots(trace: Trace, setup: Setup, params: Params, steps, path, title: st
     ax.set_aspect("equal")
     ax.set_title(f"t = {step * params.t_control:.0f} s", fontsize=9)
     ax.tick_params(labelsize=7)
+    bar_x, bar_y = lo + 0.08 * (hi - lo), lo + 0.06 * (hi - lo)  # 1 m scale bar
+    ax.plot([bar_x, bar_x + 1.0], [bar_y, bar_y], color="black", lw=2, zorder=5)
+    ax.text(bar_x + 0.5, bar_y + 0.03 * (hi - lo), "1 m", ha="center", fontsize=7)
+  legend = [Line2D([], [], marker="o", ls="", ms=9, mfc="gold", mec="gold", label="nest"),
+            Line2D([], [], marker="o", ls="", ms=6, mfc="white", mec="black",
+                   label="explorer (LEDs off)")]
+  legend += [Line2D([], [], marker="o", ls="", ms=6, mfc=LED_COLOURS[c], mec="black",
+                    label=f"lit member, {c.name.lower()}") for c in CHAIN_COLOURS]
+  legend.append(Line2D([], [], ls=":", color="0.4", label="camera range of a lit member"))
+  if setup.has_prey:
+    legend.insert(1, Line2D([], [], marker="o", ls="", ms=9, mfc="magenta", mec="magenta",
+                            label="prey"))
+  fig.legend(handles=legend, loc="lower center", ncol=len(legend), fontsize=7, frameon=False)
   if title:
     fig.suptitle(title, fontsize=10)
-  fig.tight_layout()
+  fig.tight_layout(rect=(0, 0.06, 1, 1))
   fig.savefig(path, dpi=110)
   plt.close(fig)
 

@@ -51,6 +51,9 @@ def heatmap(ax, p_ec, p_ce, values, title, vmin=None, vmax=None, fmt="{:.2g}"):
                        vmax=vmax, shading="flat")
   ax.set_xscale("log")
   ax.set_yscale("log")
+  ax.set_xticks(p_ce, [f"{v:g}" for v in p_ce], rotation=90)
+  ax.set_yticks(p_ec, [f"{v:g}" for v in p_ec])
+  ax.minorticks_off()
   ax.set_xlabel("P chain->expl", fontsize=8)
   ax.set_ylabel("P expl->chain", fontsize=8)
   ax.set_title(title, fontsize=9)
@@ -70,15 +73,19 @@ def heatmap(ax, p_ec, p_ce, values, title, vmin=None, vmax=None, fmt="{:.2g}"):
 def setup_figure(trials, setup_id, metric, label, path):
   import matplotlib.pyplot as plt
   p_ec, p_ce, mean, sd = grid_stats(trials, metric)
-  fig, axes = plt.subplots(1, 2, figsize=(9, 3.9))
-  ranges = RATE_RANGES if metric == "success" else ((None, None), (None, None))
-  for ax, values, what, (lo, hi) in ((axes[0], mean, "mean", ranges[0]),
-                                     (axes[1], sd, "standard deviation", ranges[1])):
+  # A 0/1 measure's sd follows from its mean: only the rate is drawn, on a fixed 0-1 scale.
+  panels = [(mean, "mean", RATE_RANGES[0] if metric == "success" else (None, None))]
+  if metric != "success":
+    panels.append((sd, "standard deviation", (None, None)))
+  fig, axes = plt.subplots(1, len(panels), figsize=(4.6 * len(panels), 4.3), squeeze=False,
+                           layout="constrained")
+  for ax, (values, what, (lo, hi)) in zip(axes[0], panels):
     mesh = heatmap(ax, p_ec, p_ce, values, f"{what}", lo, hi)
-    fig.colorbar(mesh, ax=ax, shrink=0.85)
+    finite = values[np.isfinite(values)]
+    if finite.size and (finite.max() > finite.min() or lo is not None):
+      fig.colorbar(mesh, ax=ax, shrink=0.85)  # none for a constant panel
   n_seeds = trials.groupby(["p_expl_chain", "p_chain_expl"]).size().min()
   fig.suptitle(f"{setup_id}: {label} ({n_seeds} seeds per cell)", fontsize=10)
-  fig.tight_layout()
   fig.savefig(path, dpi=100)
   plt.close(fig)
 
@@ -149,42 +156,86 @@ def best_pairs_markdown(summary: pd.DataFrame, experiment: str) -> list:
   return lines
 
 
-def distance_figure(summary: pd.DataFrame, path: str) -> None:
-  """Goal search against the prey distance, one line per strategy: success rate (95% interval)
-  and mean completion time, at the strategy's one best pair over all distances (solid) and at
-  each distance's best pair (dashed; optimistic, being a maximum over the grid)."""
+def split_half_best(trials: pd.DataFrame) -> tuple:
+  """(pair, its success on the other half) of a goal-search setup's trials: the pair with the
+  highest success rate on the even seeds, reported on the odd ones, so that the maximum over the
+  grid does not inflate the rate it reports."""
+  even = trials[trials["seed"] % 2 == 0]
+  pair = even.groupby(["p_expl_chain", "p_chain_expl"])["success"].mean().idxmax()
+  odd = trials[(trials["seed"] % 2 == 1) & (trials["p_expl_chain"] == pair[0])
+               & (trials["p_chain_expl"] == pair[1])]
+  return pair, odd
+
+
+def distance_figure(trials: pd.DataFrame, path: str) -> None:
+  """Goal search against the prey distance, one line per strategy, at each distance's best pair
+  chosen on the even seeds and measured on the odd ones (so the maximum over 100 cells does not
+  bias it): success rate with its 95% interval, and the median completion time of the trials
+  that succeeded."""
   import matplotlib.pyplot as plt
-  sub = summary[summary["experiment"] == "goal_search"]
-  fig, axes = plt.subplots(1, 2, figsize=(10, 3.8))
+  from swarmjax.summary import wilson_interval
+  sub = trials[trials["experiment"] == "goal_search"]
+  fig, axes = plt.subplots(1, 2, figsize=(10, 3.9), layout="constrained")
   for colour, strategy in zip(("tab:blue", "tab:orange", "tab:green"), STRATEGIES):
     rows = sub[sub["strategy"] == strategy]
     if rows.empty:
       continue
-    overall = rows.groupby(["p_expl_chain", "p_chain_expl"])["success_rate"].mean().idxmax()
-    fixed = rows[(rows["p_expl_chain"] == overall[0]) & (rows["p_chain_expl"] == overall[1])]
-    fixed = fixed.sort_values("prey_distance_cm")
-    each = best_pairs(rows, "goal_search").sort_values("prey_distance_cm")
-    x = fixed["prey_distance_cm"].to_numpy(float)
-    error = [fixed["success_rate"] - fixed["success_low95"],
-             fixed["success_high95"] - fixed["success_rate"]]
-    label = f"{strategy} (P e->c {overall[0]:g}, P c->e {overall[1]:g})"
-    axes[0].errorbar(x, fixed["success_rate"], yerr=error, color=colour, marker="o",
-                     capsize=3, label=label)
-    axes[0].plot(each["prey_distance_cm"], each["success_rate"], color=colour, ls="--", lw=1)
-    axes[1].plot(x, fixed["completion_time_s_mean"], color=colour, marker="o", label=label)
-    axes[1].plot(each["prey_distance_cm"], each["completion_time_s_mean"], color=colour,
-                 ls="--", lw=1)
+    x, rate, low, high, median = [], [], [], [], []
+    for distance, setup in rows.groupby("prey_distance_cm"):
+      _, held_out = split_half_best(setup)
+      k, n = int(held_out["success"].sum()), len(held_out)
+      lo, hi = wilson_interval(k, n)
+      x.append(distance)
+      rate.append(k / n)
+      low.append(k / n - float(lo))
+      high.append(float(hi) - k / n)
+      won = held_out.loc[held_out["success"].astype(bool), "completion_time_s"]
+      median.append(float(won.median()) if len(won) else np.nan)
+    axes[0].errorbar(x, rate, yerr=[low, high], color=colour, marker="o", capsize=3,
+                     label=strategy)
+    axes[1].plot(x, median, color=colour, marker="o", label=strategy)
   axes[0].set_ylim(-0.02, 1.02)
   axes[1].set_ylim(bottom=0)
-  axes[0].set_ylabel("success rate")
-  axes[1].set_ylabel("mean completion time (s; trial length = never)")
+  axes[0].set_ylabel("success rate (95% interval)")
+  axes[1].set_ylabel("median completion time of the successes (s)")
   for ax in axes:
     ax.set_xlabel("prey distance label (cm)")
     ax.grid(alpha=0.3)
-  axes[0].legend(fontsize=7)
-  fig.suptitle("goal search, 10 robots: solid at each strategy's best pair over all distances, "
-               "dashed at each distance's best pair", fontsize=9)
-  fig.tight_layout()
+    ax.legend(fontsize=8)
+  fig.suptitle("goal search, 10 robots: at each distance's best pair, chosen on the even seeds "
+               "and measured on the odd ones", fontsize=9)
+  fig.savefig(path, dpi=100)
+  plt.close(fig)
+
+
+def success_over_time_figure(trials: pd.DataFrame, path: str) -> None:
+  """Fraction of trials that have reached the prey by time t, per strategy (colour) and prey
+  distance (panel), at the best pair chosen on the even seeds, over the odd seeds."""
+  import matplotlib.pyplot as plt
+  sub = trials[trials["experiment"] == "goal_search"]
+  distances = sorted(sub["prey_distance_cm"].unique())
+  fig, axes = plt.subplots(1, len(distances), figsize=(2.6 * len(distances) + 0.6, 3.0),
+                           squeeze=False, sharey=True, layout="constrained")
+  horizon = float(sub["completion_time_s"].max()) if len(sub) else 1.0
+  for ax, distance in zip(axes[0], distances):
+    for colour, strategy in zip(("tab:blue", "tab:orange", "tab:green"), STRATEGIES):
+      setup = sub[(sub["strategy"] == strategy) & (sub["prey_distance_cm"] == distance)]
+      if setup.empty:
+        continue
+      pair, held_out = split_half_best(setup)
+      times = np.sort(held_out.loc[held_out["success"].astype(bool), "completion_time_s"])
+      t = np.concatenate([[0.0], times, [horizon]])
+      share = np.concatenate([[0.0], np.arange(1, len(times) + 1), [len(times)]]) / len(held_out)
+      ax.step(t, share, where="post", color=colour,
+              label=f"{strategy} ({pair[0]:g}, {pair[1]:g})")
+    ax.set_title(f"prey {distance:g} cm", fontsize=9)
+    ax.set_xlabel("time (s)", fontsize=8)
+    ax.set_ylim(0, 1)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=6, title="(P e->c, P c->e)", title_fontsize=6)
+  axes[0][0].set_ylabel("share of trials that found the prey")
+  fig.suptitle("goal search: success over time at each strategy's best pair (chosen on the even "
+               "seeds, drawn from the odd ones)", fontsize=9)
   fig.savefig(path, dpi=100)
   plt.close(fig)
 
@@ -216,10 +267,14 @@ def write_report(out_dir: str) -> str:
       overview_figure(sub, experiment, metric, label, os.path.join(fig_dir, name))
       lines.append(f"![{experiment} {metric}](figures/{name})")
     if experiment == "goal_search":
-      distance_figure(summary, os.path.join(fig_dir, "goal_search-distance.png"))
+      distance_figure(trials, os.path.join(fig_dir, "goal_search-distance.png"))
       lines.append("![goal search against the prey distance](figures/goal_search-distance.png)")
+      success_over_time_figure(trials, os.path.join(fig_dir, "goal_search-over-time.png"))
+      lines.append("![goal search: success over time](figures/goal_search-over-time.png)")
     lines += ["", "Best pair of each setup (by "
-              f"{', then '.join(k for k, _ in BEST_BY[experiment])}; mean +- sd over seeds):", ""]
+              f"{', then '.join(k for k, _ in BEST_BY[experiment])}; mean +- sd over seeds). "
+              "Being the largest of the grid's cells, these values are biased upwards; the "
+              "figures above choose the pair on the even seeds and report the odd ones.", ""]
     lines += best_pairs_markdown(summary, experiment)
     lines.append("")
     for setup_id in sorted(sub["setup_id"].unique()):
