@@ -169,12 +169,20 @@ def even_chunks(n_trials: int, max_chunk: int, multiple: int) -> int:
 class Progress:
   """One line per update: trials done, trials/s and ETA over the whole sweep."""
 
-  def __init__(self, total: int, stream=sys.stderr, enabled: bool = True):
-    self.total, self.done, self.stream, self.enabled = total, 0, stream, enabled
+  def __init__(self, total: int, stream=None, enabled: bool = True, compiles: int = 0):
+    self.total, self.done, self.enabled = total, 0, enabled
+    self.stream = sys.stderr if stream is None else stream
     self.run_trials, self.run_seconds = 0, 0.0
+    self.compiles_left, self.compile_times = compiles, []
 
   def skip(self, n: int):
     self.done += n
+
+  def compiled(self, seconds: Optional[float]):
+    """A program is ready: compiled in ``seconds``, or None when an earlier one served."""
+    self.compiles_left = max(self.compiles_left - 1, 0)
+    if seconds is not None:
+      self.compile_times.append(seconds)
 
   def update(self, label: str, n: int, seconds: float):
     self.done += n
@@ -184,6 +192,8 @@ class Progress:
       return
     rate = self.run_trials / max(self.run_seconds, 1e-9)
     eta = (self.total - self.done) / rate if rate > 0 else float("inf")
+    if self.compiles_left:  # the compiles still to come, at the mean of those so far
+      eta += self.compiles_left * float(np.mean(self.compile_times or [0.0]))
     width = 30
     filled = int(width * self.done / max(self.total, 1))
     bar = "#" * filled + "-" * (width - filled)
@@ -377,7 +387,10 @@ def _run_locked(config, out_dir, chunk, progress, report, time_limit, deadline, 
   trials = config.trials()
   specs = config.setups()
   share = len(trials) if n_processes == 1 else None
-  bar = Progress(len(specs) * share if share else 0, enabled=progress)
+  to_compile = {spec.setup().scene() for spec in specs
+                if not os.path.exists(os.path.join(out_dir, f"{spec.setup_id}.parquet"))}
+  bar = Progress(len(specs) * share if share else 0, enabled=progress,
+                 compiles=len(to_compile))
   who = f"process {process} of {n_processes}, " if n_processes > 1 else ""
   bar.note(f"swarmjax sweep: {len(specs)} setups x {len(trials)} trials, {config.steps} steps, "
            f"{who}on {len(devices)} {devices[0].platform} device(s) -> {out_dir}")
@@ -536,11 +549,19 @@ def _run_setup(spec, config, trials, out_dir, chunk, devices, shard, replicate, 
       args = [jax.device_put(x, shard) for x in
               (seeds, knobs(spec.strategy, config.model, p_ec, p_ce))]
       if compiled is None:
-        t0 = time.perf_counter()
-        compiled = fn.lower(mjx_model, *args).compile()
-        timing["compile_s"] = deadline.last_compile = time.perf_counter() - t0
-        bar.note(f"compiled {spec.setup_id} in {timing['compile_s']:.1f} s "
-                 f"(chunks of {size} trials)")
+        key = (setup.scene(), config.params, config.physics, int(config.steps), size,
+               tuple(devices))
+        compiled = _EXECUTABLES.get(key)
+        if compiled is None:
+          t0 = time.perf_counter()
+          compiled = _EXECUTABLES[key] = fn.lower(mjx_model, *args).compile()
+          timing["compile_s"] = deadline.last_compile = time.perf_counter() - t0
+          bar.compiled(timing["compile_s"])
+          bar.note(f"compiled {spec.setup_id} in {timing['compile_s']:.1f} s "
+                   f"(chunks of {size} trials)")
+        else:
+          bar.compiled(None)
+          bar.note(f"{spec.setup_id} runs the program compiled for its scene already")
       t0 = time.perf_counter()
       outcome, _ = compiled(mjx_model, *args)
       outcome = jax.tree_util.tree_map(lambda x: np.asarray(x)[:len(rows)], outcome)
@@ -553,6 +574,11 @@ def _run_setup(spec, config, trials, out_dir, chunk, devices, shard, replicate, 
       bar.update(spec.setup_id, len(rows), seconds)
   _merge_if_complete(spec, config, out_dir)
   return timing
+
+
+# Compiled programs of this process by scene, parameters, horizon, chunk size and devices: the
+# setups of one scene (its strategies) share one, since the strategy comes in as data.
+_EXECUTABLES = {}
 
 
 def _union(lists) -> list:

@@ -330,3 +330,23 @@ def test_a_second_sweep_on_a_locked_folder_is_refused_and_a_stale_lock_is_taken_
   lock.write_text(json.dumps({"pid": gone.pid, "host": socket.gethostname()}))
   run_sweep(config, str(out), progress=False, report=False)
   assert (out / "chain_formation-static-n2.parquet").exists() and not lock.exists()
+
+
+def test_the_strategies_of_one_scene_share_one_compiled_program(tmp_path, capsys):
+  config = SweepConfig(experiments=("chain_formation",), strategies=("static", "aligning"),
+                       robots=(2,), grid=(1.0,), seeds=(0, 1), steps=5)
+  run_sweep(config, str(tmp_path / "shared"), report=False)
+  err = capsys.readouterr().err
+  assert "aligning-n2 runs the program compiled for its scene already" in err
+  meta = {s: read_metadata(str(tmp_path / "shared" / f"chain_formation-{s}-n2.parquet"))
+          for s in ("static", "aligning")}
+  assert meta["static"]["compile_s"] > 0 and meta["aligning"]["compile_s"] == 0
+
+
+def test_the_eta_counts_the_compiles_still_to_come():
+  import io
+  stream = io.StringIO()
+  bar = sweep.Progress(200, stream=stream, compiles=3)
+  bar.compiled(20.0)
+  bar.update("a", 100, 10.0)  # 10 trials/s: 10 s of trials and 2 compiles of 20 s to come
+  assert "ETA 0:00:50" in stream.getvalue()
