@@ -72,7 +72,9 @@ def parse_overrides(pairs, cls, what):
       else:
         out[name] = type(default)(value)
     except ValueError:
-      raise ValueError(f"--{what} {pair!r}: {value!r} is not a {type(default).__name__}") \
+      kind = {"int": "an integer", "float": "a number", "bool": "true or false",
+              "tuple": "a comma-separated list of numbers"}[type(default).__name__]
+      raise ValueError(f"--{what} {pair!r}: {value!r} is not {kind}") \
         from None
   return out
 
@@ -307,11 +309,11 @@ def check(out_dir: str, partial: bool = False) -> int:
   found = check_sweep(out_dir, partial)
   for problem in found.problems:
     print(f"problem: {problem}")
-  verdict = "ok" if found.ok else f"{len(found.problems)} problem(s)"
+  verdict = "ok" if found.ok else cfg.count(len(found.problems), "problem")
   print(f"{verdict}: {found.n_trials:,} trials in {found.n_setups} setup tables, "
         f"{found.n_nan} with NaN ({out_dir})")
   if partial:
-    print(f"{found.n_missing} setup table(s) not run yet")
+    print(f"{cfg.count(found.n_missing, 'setup table')} not run yet")
   if found.n_setups:
     print(f"ran on {', '.join(sorted(found.devices))}; commits {', '.join(sorted(found.commits))}; "
           f"compile {found.compile_s:.0f} s + run {found.run_s:.0f} s "

@@ -270,6 +270,11 @@ def check_probabilities(name: str, values) -> None:
   _require(bad.size == 0, f"{name} must lie in (0, 1]; got {bad[:5].tolist()}")
 
 
+def count(n: int, noun: str) -> str:
+  """'1 setup', '3 setups'."""
+  return f"{n:,} {noun}" if n == 1 else f"{n:,} {noun}s"
+
+
 def _require(ok: bool, message: str) -> None:
   if not ok:
     raise ValueError(message)

@@ -1,5 +1,6 @@
 """Per-(setup, pair) summaries of trial tables: means and standard deviations over seeds, and a
-95% Wilson interval on the success rate. Trials that produced NaN are left out and counted."""
+95% Wilson interval on the success rate. Trials that produced NaN are left out and counted.
+Chain-formation rows leave the goal-search columns (success, completion time) empty."""
 
 import math
 import warnings
@@ -11,6 +12,8 @@ SETUP_COLUMNS = ["setup_id", "experiment", "strategy", "n_robots", "prey_distanc
 PAIR_COLUMNS = ["p_expl_chain", "p_chain_expl"]
 MEAN_METRICS = ["n_chains", "max_distance_m", "chain_length", "completion_time_s"]
 Z95 = 1.959963984540054
+GOAL_COLUMNS = ("success_rate", "success_low95", "success_high95", "completion_time_s_mean",
+                "completion_time_s_sd")
 
 
 def wilson_interval(successes, trials, z: float = Z95):
@@ -49,6 +52,9 @@ def summarize(trials: pd.DataFrame) -> pd.DataFrame:
     row["success_rate"] = successes / len(good) if len(good) else math.nan
     row["success_low95"], row["success_high95"] = (
         float(v) for v in wilson_interval(successes, len(good)))
+    if row["experiment"] == "chain_formation":  # no prey: nothing to succeed at
+      for column in GOAL_COLUMNS:
+        row[column] = math.nan
     row["max_penetration_m"] = group["max_penetration_m"].max()
     rows.append(row)
   return pd.DataFrame(rows)

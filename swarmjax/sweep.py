@@ -392,7 +392,8 @@ def _run_locked(config, out_dir, chunk, progress, report, time_limit, deadline, 
   bar = Progress(len(specs) * share if share else 0, enabled=progress,
                  compiles=len(to_compile))
   who = f"process {process} of {n_processes}, " if n_processes > 1 else ""
-  bar.note(f"swarmjax sweep: {len(specs)} setups x {len(trials)} trials, {config.steps} steps, "
+  bar.note(f"swarmjax sweep: {cfg.count(len(specs), 'setup')} x {cfg.count(len(trials), 'trial')}, "
+           f"{cfg.count(config.steps, 'step')}, "
            f"{who}on {len(devices)} {devices[0].platform} device(s) -> {out_dir}")
   timings = {}
   for spec in specs:
@@ -413,7 +414,7 @@ def _run_locked(config, out_dir, chunk, progress, report, time_limit, deadline, 
                 if not os.path.exists(os.path.join(out_dir, f"{s.setup_id}.parquet"))
                 and not _merge_if_complete(s, config, out_dir)]
   if incomplete:
-    bar.note(f"{len(incomplete)} setup(s) wait for other processes' chunks; the last process to "
+    bar.note(f"{cfg.count(len(incomplete), 'setup')} wait for other processes' chunks; the last process to "
              "finish writes the summary")
     return timings
   table = read_trials(out_dir)

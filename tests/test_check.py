@@ -2,6 +2,7 @@
 
 import json
 import os
+import re
 import shutil
 
 import pandas as pd
@@ -124,7 +125,7 @@ def test_config_mismatch_and_missing_table(sweep_copy, capsys):
   assert any("another config" in p for p in problems)
   assert any("goal_search-moving-d180: table missing" in p for p in problems)
   assert cli.main(["check", sweep_copy]) == 1
-  assert "problem(s)" in capsys.readouterr().out
+  assert re.search(r"^\d+ problems: ", capsys.readouterr().out, re.M)
 
 
 def test_a_table_with_an_unreadable_config_is_reported_not_raised(sweep_copy):

@@ -70,3 +70,10 @@ def test_a_command_keeps_its_compiled_programs_for_the_next_run(tmp_path):
   assert run.returncode == 0, run.stderr
   cache = tmp_path / ".cache" / "swarmjax" / "jax"
   assert cache.is_dir() and any(cache.iterdir())
+
+
+def test_messages_name_the_kind_of_value_and_count_in_words(capsys):
+  assert cli.main(["sweep", "--param", "camera_bins=lots", "--out", "x"]) == 2
+  assert "'lots' is not an integer" in capsys.readouterr().err
+  from swarmjax.config import count
+  assert (count(1, "setup"), count(24, "setup")) == ("1 setup", "24 setups")

@@ -350,3 +350,12 @@ def test_the_eta_counts_the_compiles_still_to_come():
   bar.compiled(20.0)
   bar.update("a", 100, 10.0)  # 10 trials/s: 10 s of trials and 2 compiles of 20 s to come
   assert "ETA 0:00:50" in stream.getvalue()
+
+
+def test_chain_formation_rows_of_the_summary_leave_the_goal_columns_empty():
+  summary = pd.read_csv(os.path.join(ROOT, "results", "smoke", "summary.csv"), comment="#")
+  chain = summary[summary["experiment"] == "chain_formation"]
+  goal = summary[summary["experiment"] == "goal_search"]
+  assert len(chain) and len(goal)
+  for column in ("success_rate", "success_low95", "success_high95", "completion_time_s_mean"):
+    assert chain[column].isna().all() and goal[column].notna().all(), column
