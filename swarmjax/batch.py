@@ -15,7 +15,7 @@ import pandas as pd
 
 from swarmjax import world
 from swarmjax.codes import State
-from swarmjax.config import Model, Params, Physics, Setup, check_probabilities
+from swarmjax.config import Model, Params, Physics, Setup, check_probabilities, setup_id
 from swarmjax.controller import Cond
 from swarmjax.knobs import Knobs, as_jax, knobs, one
 from swarmjax.trial import Outcome, World, rollout
@@ -107,14 +107,22 @@ def run_batch(setup: Setup, seeds, p_expl_chain, p_chain_expl, n_steps: int,
   return outcome
 
 
-def outcome_frame(setup: Setup, seeds, p_expl_chain, p_chain_expl,
-                  outcome: Outcome) -> pd.DataFrame:
-  """One row per trial: the setup, its inputs and its measures (SI units)."""
+def outcome_frame(setup: Setup, seeds, p_expl_chain, p_chain_expl, outcome: Outcome,
+                  prey_label_cm=None) -> pd.DataFrame:
+  """One row per trial, in the sweep tables' columns (README, "Trial columns"): the setup, its
+  inputs and its measures (SI units; ``prey_distance_cm`` is the prey's label, by default its
+  distance in cm)."""
   seeds = np.asarray(seeds)
   counts = np.asarray(outcome.state_counts)
+  if setup.has_prey and prey_label_cm is None:
+    prey_label_cm = round(setup.prey_distance * 100, 6)
   frame = pd.DataFrame({
+      "setup_id": setup_id(setup.strategy, setup.n_robots,
+                           None if not setup.has_prey else prey_label_cm),
+      "experiment": "goal_search" if setup.has_prey else "chain_formation",
       "strategy": setup.strategy,
       "n_robots": setup.n_robots,
+      "prey_distance_cm": np.nan if prey_label_cm is None else float(prey_label_cm),
       "prey_distance_m": np.nan if setup.prey_distance is None else setup.prey_distance,
       "p_expl_chain": np.broadcast_to(np.asarray(p_expl_chain, float), seeds.shape),
       "p_chain_expl": np.broadcast_to(np.asarray(p_chain_expl, float), seeds.shape),

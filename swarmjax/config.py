@@ -262,6 +262,14 @@ class Setup:
              "raise r_init")
 
 
+def setup_id(strategy: str, n_robots: int, prey_label_cm: Optional[float] = None) -> str:
+  """The name of a setup's table: ``chain_formation-moving-n10``, ``goal_search-static-d180``
+  (a prey label of 247.5 cm reads ``d247p5``)."""
+  if prey_label_cm is None:
+    return f"chain_formation-{strategy}-n{n_robots}"
+  return f"goal_search-{strategy}-d{prey_label_cm:g}".replace(".", "p")
+
+
 def check_probabilities(name: str, values) -> None:
   """Swept probabilities must lie in (0, 1]."""
   import numpy as np

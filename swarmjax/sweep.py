@@ -50,10 +50,7 @@ class SetupSpec:
 
   @property
   def setup_id(self) -> str:
-    if self.experiment == "chain_formation":
-      return f"chain_formation-{self.strategy}-n{self.n_robots}"
-    label = f"{self.prey_label_cm:g}".replace(".", "p")
-    return f"goal_search-{self.strategy}-d{label}"
+    return cfg.setup_id(self.strategy, self.n_robots, self.prey_label_cm)
 
   def setup(self) -> Setup:
     return Setup(self.n_robots, self.strategy, self.prey_distance_m)
@@ -626,13 +623,8 @@ def _remove_chunks(chunk_dir: str) -> None:
 
 
 def _frame(spec: SetupSpec, config: SweepConfig, rows: pd.DataFrame, outcome) -> pd.DataFrame:
-  frame = outcome_frame(spec.setup(), rows["seed"].to_numpy(), rows["p_expl_chain"].to_numpy(),
-                        rows["p_chain_expl"].to_numpy(), outcome)
-  frame.insert(0, "setup_id", spec.setup_id)
-  frame.insert(1, "experiment", spec.experiment)
-  frame.insert(4, "prey_distance_cm",
-               np.nan if spec.prey_label_cm is None else float(spec.prey_label_cm))
-  return frame
+  return outcome_frame(spec.setup(), rows["seed"].to_numpy(), rows["p_expl_chain"].to_numpy(),
+                       rows["p_chain_expl"].to_numpy(), outcome, prey_label_cm=spec.prey_label_cm)
 
 
 def _clear(out_dir: str) -> None:

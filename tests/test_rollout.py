@@ -1,13 +1,16 @@
 """Per-step invariants of whole swarms, determinism and trial independence, and emergent
 behaviour: 5 robots, every strategy, the default (noisy) model unless said otherwise."""
 
+import os
+
 import jax
 import numpy as np
+import pandas as pd
 import pytest
 
 import swarmjax as sj
 from chains import bends, tail_rotation
-from conftest import N_EMERGENT, noise_free_run, swarm_run
+from conftest import N_EMERGENT, noise_free_run, swarm_inputs, swarm_run
 from swarmjax.codes import SUCCESSOR, Colour, State
 
 FE, BE = State.FORWARD_EXPLORER, State.BACKWARD_EXPLORER
@@ -145,3 +148,13 @@ def test_scripted_chain_of_three_finds_the_prey_at_once():
   assert abs(outcome.max_distance - pose[2][0]) < 1e-3
   assert np.abs(trace.wheels).max() == 0  # static members stand still
   np.testing.assert_array_equal(trace.ctrl.state[-1], [CNL, CNL, CL])
+
+
+def test_outcome_frame_has_the_sweep_tables_columns():
+  setup, outcome, _ = swarm_run("moving")
+  frame = sj.outcome_frame(setup, *swarm_inputs(), outcome)
+  table = pd.read_parquet(os.path.join(os.path.dirname(__file__), "..", "results", "smoke",
+                                       "chain_formation-moving-n5.parquet"))
+  assert list(frame.columns) == list(table.columns)
+  assert (frame["setup_id"] == "chain_formation-moving-n5").all()
+  assert (frame.dtypes == table.dtypes).all()
