@@ -1,5 +1,5 @@
 """Cost of one MJX substep of the 10-robot goal-search scene under variants of the MJCF model:
-solver iterations, MuJoCo flags, and (as counterfactuals outside SPEC section 3) the model without
+solver iterations, MuJoCo flags, and (as counterfactuals outside docs/model.md, section 3) the model without
 actuators or without the heading hinge. For each: time per trial-substep, and XLA's estimates of
 the flops and bytes one substep moves per trial.
 

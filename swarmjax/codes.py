@@ -6,7 +6,7 @@ import jax.numpy as jnp
 
 
 class State(enum.IntEnum):
-  """The six controller states (SPEC section 5)."""
+  """The six controller states (docs/model.md, section 5)."""
 
   FORWARD_EXPLORER = 0
   BACKWARD_EXPLORER = 1

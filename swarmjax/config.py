@@ -5,7 +5,8 @@ Three kinds of input are kept apart:
     traced program and the MJX model, so changing one recompiles;
   * the two swept probabilities are arrays handed to the compiled batch (one compile, whole grid);
   * the contact physics lives in the MJX model built from ``Setup``, ``Params`` and ``Physics``.
-Every number of ../shared/SPEC.md section 2 is a field here with its default.
+Every number of docs/model.md (section 2) is a field here with its default, and every open
+reading of the thesis a field of ``Model`` (docs/model.md, "Open readings").
 """
 
 import dataclasses
@@ -64,7 +65,7 @@ class Model:
 
   @classmethod
   def v1(cls) -> "Model":
-    """The readings the first full grid (results/sweep-v1) was made with: SPEC's own."""
+    """The readings the first full grid (results/sweep-v1) was made with: the project's first readings."""
     return cls(leave_rule="only_previous", joiner_give_up="crowded_or_lost",
                member_alone="stays")
 
@@ -81,7 +82,7 @@ GOAL_SEARCH_LABELS_CM = (180, 225, 270, 315, 360, 405)
 
 @dataclasses.dataclass(frozen=True)
 class Params:
-  """Model parameters (SI units). Defaults: SPEC section 2."""
+  """Model parameters (SI units). Defaults: docs/model.md, section 2."""
 
   r_sbot: float = 0.059
   body_height: float = 0.06
@@ -91,7 +92,7 @@ class Params:
   d_chain: float = 0.40
   d_expl: float = 0.15
   d_lost: float = 0.10
-  d_merge: float = 0.03  # body gap, not perceived distance (SPEC section 1)
+  d_merge: float = 0.03  # body gap, not perceived distance (docs/model.md, section 1)
   v_max: float = 0.075  # Table 3.3; the thesis's 10-15 s circle (B1) would need 0.15
   t_control: float = 0.1
   g_ad: float = 5.0

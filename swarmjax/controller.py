@@ -4,7 +4,7 @@ A robot's *mode* refines its state by the ``positioned`` register, because a rob
 joining a chain (CHAIN_LAST, LEDs off) obeys other rules than a positioned chain-member. Each
 control step the robot evaluates every condition on its current perception, then the first row
 of ``TABLE`` whose source modes include its mode and whose condition holds fires; if none fires
-the robot keeps its state. SPEC section 5 is the contract; the rows below are its table.
+the robot keeps its state. docs/model.md (section 5) is the contract; the rows below are its table.
 """
 
 import dataclasses

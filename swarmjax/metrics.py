@@ -1,4 +1,4 @@
-"""Per-trial performance measures (SPEC section 8), computed from the noise-free camera.
+"""Per-trial performance measures (docs/model.md, section 8), computed from the noise-free camera.
 
 The experimenter's view: which robots really see which (occlusion included), with true colours
 and no distance noise. A chain-member is *connected* when a path of perceived links reaches the

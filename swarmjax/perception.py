@@ -5,7 +5,7 @@ vmaps them over robots. The scene's objects are indexed ``0..n-1`` for the robot
 nest and ``n + 1`` for the prey, so ``n_obj = n + 2`` always (an absent prey is masked out).
 
 Perceived distance is from the observer's centre to the nearest point of the other object's
-perimeter (SPEC section 1), which is what the first hit of a camera ray returns.
+perimeter (docs/model.md, section 1), which is what the first hit of a camera ray returns.
 """
 
 import dataclasses

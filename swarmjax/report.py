@@ -70,19 +70,21 @@ def heatmap(ax, p_ec, p_ce, values, title, vmin=None, vmax=None, fmt="{:.2g}"):
   return mesh
 
 
-def setup_figure(trials, setup_id, metric, label, path):
+def setup_figure(trials, setup_id, metric, label, path, scale=(None, None)):
+  """Mean (and sd) heatmaps of one setup; ``scale``: the (mean, sd) upper ends shared by every
+  setup of the folder, so that one colour means one value across its figures."""
   import matplotlib.pyplot as plt
   p_ec, p_ce, mean, sd = grid_stats(trials, metric)
   # A 0/1 measure's sd follows from its mean: only the rate is drawn, on a fixed 0-1 scale.
-  panels = [(mean, "mean", RATE_RANGES[0] if metric == "success" else (None, None))]
+  panels = [(mean, "mean", RATE_RANGES[0] if metric == "success" else (0.0, scale[0] or None))]
   if metric != "success":
-    panels.append((sd, "standard deviation", (None, None)))
+    panels.append((sd, "standard deviation", (0.0, scale[1] or None)))
   fig, axes = plt.subplots(1, len(panels), figsize=(4.6 * len(panels), 4.3), squeeze=False,
                            layout="constrained")
   for ax, (values, what, (lo, hi)) in zip(axes[0], panels):
     mesh = heatmap(ax, p_ec, p_ce, values, f"{what}", lo, hi)
     finite = values[np.isfinite(values)]
-    if finite.size and (finite.max() > finite.min() or lo is not None):
+    if metric == "success" or (finite.size and finite.max() > finite.min()):
       fig.colorbar(mesh, ax=ax, shrink=0.85)  # none for a constant panel
   n_seeds = trials.groupby(["p_expl_chain", "p_chain_expl"]).size().min()
   fig.suptitle(f"{setup_id}: {label} ({n_seeds} seeds per cell)", fontsize=10)
@@ -240,6 +242,13 @@ def success_over_time_figure(trials: pd.DataFrame, path: str) -> None:
   plt.close(fig)
 
 
+def _shared_scale(trials: pd.DataFrame, metric: str) -> tuple:
+  """(largest cell mean, largest cell sd) of ``metric`` over every setup of ``trials``."""
+  means, sds = zip(*(grid_stats(t, metric)[2:] for _, t in trials.groupby("setup_id")))
+  top = lambda arrays: float(np.nanmax([np.nanmax(a) for a in arrays]))  # noqa: E731
+  return top(means), top(sds)
+
+
 def write_report(out_dir: str) -> str:
   """Writes figures/ and report.md into a sweep folder; returns the index's path."""
   import matplotlib
@@ -277,12 +286,13 @@ def write_report(out_dir: str) -> str:
               "figures above choose the pair on the even seeds and report the odd ones.", ""]
     lines += best_pairs_markdown(summary, experiment)
     lines.append("")
+    scales = {metric: _shared_scale(sub, metric) for metric, _ in metrics}
     for setup_id in sorted(sub["setup_id"].unique()):
       lines.append(f"### {setup_id}")
       for metric, label in metrics:
         name = f"{setup_id}-{metric}.png"
         setup_figure(sub[sub["setup_id"] == setup_id], setup_id, metric, label,
-                     os.path.join(fig_dir, name))
+                     os.path.join(fig_dir, name), scales[metric])
         lines.append(f"- [{label}](figures/{name})")
       lines.append("")
   path = os.path.join(out_dir, "report.md")

@@ -1,5 +1,5 @@
-"""The full-grid sweep: every setup of SPEC section 7 over a probability grid and a seed list,
-one compile per setup, trials in chunks sharded over all visible devices, resumable.
+"""The full-grid sweep: every setup of docs/model.md (section 7) over a probability grid and a
+seed list, one compile per scene, trials in chunks sharded over all visible devices, resumable.
 
 Layout of an output folder:
     sweep.json                 the config this folder belongs to (a rerun must match it)

@@ -1,4 +1,5 @@
-"""Each transition rule of SPEC section 5 on hand-made, noise-free perceptions of one robot."""
+"""Each transition rule of docs/model.md (section 5) on hand-made, noise-free perceptions of one
+robot."""
 
 import numpy as np
 import pytest

@@ -16,7 +16,7 @@ from swarmjax.codes import SUCCESSOR, Colour, State
 FE, BE = State.FORWARD_EXPLORER, State.BACKWARD_EXPLORER
 CL, CNL = State.CHAIN_LAST, State.CHAIN_NOT_LAST
 LC, LR = State.LOST_CHAIN, State.LOST_ROBOTS
-# Written from SPEC section 5 independently of the controller's table.
+# Written from docs/model.md (section 5) independently of the controller's table.
 ALLOWED = {FE: {FE, CL, LC, LR}, BE: {BE, FE, LC, LR}, CL: {CL, CNL, FE, BE},
            CNL: {CNL, CL, BE}, LC: {LC, LR, FE, BE}, LR: {LR, LC, FE, BE}}
 

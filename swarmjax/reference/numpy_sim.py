@@ -4,7 +4,7 @@ robot at a time, stepping the same MJCF scene with MuJoCo's C engine (``mujoco.m
 It shares with the JAX path only the scene description (``world.build_mjcf``), the parameters,
 and, when asked, the initial placement and the decision draws ``u`` (so that noise-free runs of
 both can be compared step by step). Perception, the transition rules and the behaviours are
-written again here, as if/else code that follows SPEC sections 4-6 line by line.
+written again here, as if/else code that follows docs/model.md, sections 4-6, line by line.
 """
 
 import contextlib
@@ -170,7 +170,7 @@ class ReferenceTrial:
     return [o for o in seen if o.colour == PREVIOUS_ROBOT.get(robot.colour)]
 
   def transition(self, i, robot, seen, u):
-    """SPEC section 5's table, first match wins, as plain branches."""
+    """docs/model.md's table (section 5), first match wins, as plain branches."""
     p = self.p
     members = [o for o in seen if o.colour in (*CHAIN_COLOURS, Colour.NEST)]
     robots = [o for o in seen if o.colour in (Colour.EXPLORER, *CHAIN_COLOURS)]
