@@ -17,7 +17,7 @@ from swarmjax import world
 from swarmjax.codes import State
 from swarmjax.config import Model, Params, Physics, Setup, check_probabilities, setup_id
 from swarmjax.controller import Cond
-from swarmjax.knobs import Knobs, as_jax, knobs, one
+from swarmjax.knobs import as_jax, knobs, one
 from swarmjax.trial import Outcome, World, rollout
 
 

@@ -102,8 +102,8 @@ def behaviour(ctrl: Controller, objects: Objects, activation, knobs: Knobs, para
   f_member = (terms[ADJUST] * f_ad_prev + terms[AVOID] * f_ac
               + jnp.where(has_next,
                           terms[ALIGN] * params.g_al * adjust_angle(alpha[prev], alpha[nxt]), 0.0)
-              + jnp.where(has_same, terms[MERGE] * params.g_me * merge(d[same], alpha[same], params),
-                          0.0)
+              + jnp.where(has_same,
+                          terms[MERGE] * params.g_me * merge(d[same], alpha[same], params), 0.0)
               + jnp.where(leads, terms[LEAD] * params.g_mp_last * move_perpendicular(alpha[prev]),
                           0.0))
   f_member = jnp.where(has_prev, f_member, 0.0)  # no reference point: stand still

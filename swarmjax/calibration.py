@@ -410,7 +410,7 @@ def _d4(c):
 
 
 def _d5(c):
-  fractions, ses = [], []
+  fractions = []
   for n in (5, 10):
     static = _grid(c, "static", n).to_numpy()
     for s in ("aligning", "moving"):
@@ -563,10 +563,11 @@ def write_outputs(out_dir: str, cells: pd.DataFrame, measure: str, measured: dic
   other = next(m for m in MEASURES if m != measure)
   other_held = score_all(cells, other).groupby("variant")["holds"].sum()
   variants = list(dict.fromkeys(cells["variant"]))
-  lines = [f"# Calibration: chain formation against the thesis (section 4.2)", "",
+  lines = ["# Calibration: chain formation against the thesis (section 4.2)", "",
            f"{meta['seeds']} seeds per cell, {meta['steps']:,} steps, {meta['grid']} x "
-           f"{meta['grid']} grid, 5 and 10 robots, 3 strategies; distance measure: `{measure}`; ran on {meta['device']} at "
-           f"commit {meta['commit']}. Claims and their tests: docs/calibration.md.", "",
+           f"{meta['grid']} grid, 5 and 10 robots, 3 strategies; distance measure: `{measure}`; "
+           f"ran on {meta['device']} at commit {meta['commit']}. Claims and their tests: "
+           "docs/calibration.md.", "",
            f"| variant | claims held | held with the `{other}` measure | B1: s per circle "
            "(thesis 10-15) | B2: circles in 300 s (thesis ~1) | held |",
            "|---|---|---|---|---|---|"]

@@ -334,7 +334,8 @@ def calibrate(args):
       raise ValueError(f"no variant in {out!r} has chunks for every robot count yet")
     meta = {"seeds": done["seed"].nunique(), "steps": json.load(open(
         os.path.join(out, "calibration.json")))["config"]["steps"],
-            "grid": done["p_expl_chain"].nunique(), "commit": ", ".join(sorted(set(done["commit"]))),
+            "grid": done["p_expl_chain"].nunique(),
+            "commit": ", ".join(sorted(set(done["commit"]))),
             "device": ", ".join(sorted(set(done["device"])))}
     left = sorted(set(trials["variant"]) - set(done["variant"]))
     measured = cal.recorded_scenes(out, set(done["variant"]), args.b1_seeds)
@@ -390,7 +391,8 @@ def snapshot(args):
   plot.snapshots(one, setup, sj.Params(), steps, args.out, title)
   timeline = args.out[:-len(".png")] + "-timeline.png"
   plot.timeline(one, sj.Params(), timeline, title)
-  print(f"{args.out} and {timeline}: chains {int(outcome.n_chains[0])}, longest {int(outcome.chain_length[0])} "
+  print(f"{args.out} and {timeline}: chains {int(outcome.n_chains[0])}, "
+        f"longest {int(outcome.chain_length[0])} "
         f"members, max distance {float(outcome.max_distance[0]):.2f} m")
 
 

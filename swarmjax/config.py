@@ -65,7 +65,7 @@ class Model:
 
   @classmethod
   def v1(cls) -> "Model":
-    """The readings the first full grid (results/sweep-v1) was made with: the project's first readings."""
+    """The readings the first full grid (results/sweep-v1) was made with (the project's first)."""
     return cls(leave_rule="only_previous", joiner_give_up="crowded_or_lost",
                member_alone="stays")
 

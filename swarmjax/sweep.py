@@ -411,8 +411,8 @@ def _run_locked(config, out_dir, chunk, progress, report, time_limit, deadline, 
                 if not os.path.exists(os.path.join(out_dir, f"{s.setup_id}.parquet"))
                 and not _merge_if_complete(s, config, out_dir)]
   if incomplete:
-    bar.note(f"{cfg.count(len(incomplete), 'setup')} wait for other processes' chunks; the last process to "
-             "finish writes the summary")
+    bar.note(f"{cfg.count(len(incomplete), 'setup')} wait for other processes' chunks; the last "
+             "process to finish writes the summary")
     return timings
   table = read_trials(out_dir)
   write_csv(summarize(table), os.path.join(out_dir, "summary.csv"), metadata(config))

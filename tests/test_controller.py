@@ -80,7 +80,8 @@ def test_cond2_tail_leaves():
   assert new.state == BE and not new.positioned
 
 
-@pytest.mark.parametrize("extra", [(2, X, 0.3, 1.0), (2, G, 0.4, 3.0), (PREY, Colour.PREY, 0.4, 2.0)])
+@pytest.mark.parametrize("extra", [(2, X, 0.3, 1.0), (2, G, 0.4, 3.0),
+                                   (PREY, Colour.PREY, 0.4, 2.0)])
 def test_cond2_blocked_by_an_explorer_the_next_colour_or_the_prey(extra):
   new = step(member(B), objects((NEST, Colour.NEST, 0.4, 0.0), extra), u=0.0, p_ce=1.0)
   assert new.state in (CL, CNL)

@@ -259,7 +259,8 @@ class ReferenceTrial:
         force = force + t["align"] * p.g_al * (e(previous.bearing) + e(following.bearing))
       same = self.closest([o for o in seen if o.colour == robot.colour])
       if same is not None:
-        force = force + t["merge"] * p.g_me * (p.d_camera - same.dist) / p.d_camera * e(same.bearing)
+        pull = (p.d_camera - same.dist) / p.d_camera
+        force = force + t["merge"] * p.g_me * pull * e(same.bearing)
       if state == CL and not any(o.colour == Colour.EXPLORER for o in seen):
         force = force + t["lead"] * p.g_mp_last * perpendicular(previous)
       return force
