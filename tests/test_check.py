@@ -163,3 +163,18 @@ def test_report_rebuilds_a_missing_summary(sweep_copy):
   with open(summary) as f:
     assert f.read() == before
   assert check_sweep(sweep_copy).ok
+
+
+def test_the_best_pair_is_chosen_on_the_even_seeds_and_reported_on_the_odd_ones():
+  from swarmjax.report import split_half_best
+  rows = []
+  for pair, even, odd in (((0.1, 0.01), 1.0, 0.2), ((0.5, 0.5), 0.5, 0.9)):
+    for seed in range(10):
+      rows.append(dict(p_expl_chain=pair[0], p_chain_expl=pair[1], seed=seed,
+                       success=(seed % 2 == 0 and even == 1.0) or
+                       (seed % 2 == 1 and (seed // 2) < 5 * odd) or
+                       (seed % 2 == 0 and (seed // 2) < 5 * even)))
+  pair, held_out = split_half_best(pd.DataFrame(rows))
+  assert pair == (0.1, 0.01)  # best on the even seeds, though not on the odd ones
+  assert set(held_out["seed"]) == {1, 3, 5, 7, 9}
+  assert held_out["success"].mean() == pytest.approx(0.2)

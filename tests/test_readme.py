@@ -57,3 +57,11 @@ def test_the_readme_snapshot_runs_at_a_few_steps(tmp_path, monkeypatch):
   out = str(tmp_path / "trial.png")
   assert cli.main(argv + ["--steps", "20", "--out", out]) == 0
   assert os.path.exists(out) and os.path.exists(out[:-4] + "-timeline.png")
+
+
+def test_nothing_a_user_needs_lives_outside_the_repository():
+  docs = [os.path.join(ROOT, "README.md")] + [
+      os.path.join(ROOT, "docs", name) for name in os.listdir(os.path.join(ROOT, "docs"))]
+  for path in docs:
+    with open(path) as f:
+      assert "../shared" not in f.read(), path
