@@ -291,7 +291,8 @@ def rollout(mjx_model, seed, knobs: Knobs, w: World, n_steps: int, record: bool 
   ctrl = end.ctrl
   pose = world.pose(end.data)
   truth = observe(pose, make_scene(pose, ctrl, w), w)
-  connected = metrics.connected_members(ctrl, truth)
+  depth = metrics.chain_depth(ctrl, truth)
+  connected = depth > 0
   success_step = end.success_step
   if w.setup.has_prey:
     reached = metrics.sees_prey(connected, truth) & (success_step < 0)
@@ -300,8 +301,8 @@ def rollout(mjx_model, seed, knobs: Knobs, w: World, n_steps: int, record: bool 
   robot_steps = n_steps * w.n_robots
   outcome = Outcome(
       n_chains=metrics.n_chains(ctrl, truth).astype(jnp.int32),
-      max_distance=metrics.max_distance(ctrl, truth, pose[:, :2], nest_centre),
-      chain_length=metrics.chain_depth(ctrl, truth).max(),
+      max_distance=metrics.farthest(connected, pose[:, :2], nest_centre),
+      chain_length=depth.max(),
       success=success,
       completion_time=jnp.where(success, success_step, n_steps) * p.t_control,
       max_penetration=jnp.maximum(-end.min_gap, 0.0),
