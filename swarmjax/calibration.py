@@ -62,16 +62,18 @@ def one_at_a_time(base: Variant) -> list:
   return out
 
 
-def varied(base: Variant, model: dict, params: dict) -> list:
-  """``base`` changed one thing at a time: each model reading (name -> choice) and each parameter
-  (field -> value) given, named ``field=value``."""
+def varied(base: Variant, changes) -> list:
+  """``base`` changed one thing at a time, one variant per (name, value) of ``changes``, in order:
+  a model reading (a ``Model`` field) or a parameter (a ``Params`` field), named ``name=value``.
+  The same name may come twice with two values (two readings of one option)."""
   out = []
-  for name, choice in model.items():
-    out.append(dataclasses.replace(base, name=f"{name}={choice}",
-                                   model=dataclasses.replace(base.model, **{name: choice})))
-  for field, value in params.items():
-    merged = tuple(sorted({**dict(base.params), field: value}.items()))
-    out.append(dataclasses.replace(base, name=f"{field}={value:g}", params=merged))
+  for name, value in changes:
+    if name in cfg.CHOICES:
+      out.append(dataclasses.replace(base, name=f"{name}={value}",
+                                     model=dataclasses.replace(base.model, **{name: value})))
+    else:
+      merged = tuple(sorted({**dict(base.params), name: value}.items()))
+      out.append(dataclasses.replace(base, name=f"{name}={value:g}", params=merged))
   return out
 
 

@@ -357,10 +357,10 @@ def calibrate(args):
           + (f"; not scored (a robot count missing): {', '.join(left)}" if left else ""))
     return scores
   variants = cal.VARIANT_SETS[args.variants]()
-  model_pairs = [v for v in args.vary or () if v.partition("=")[0] in cfg.CHOICES]
-  param_pairs = [v for v in args.vary or () if v.partition("=")[0] not in cfg.CHOICES]
-  variants += cal.varied(variants[0], parse_overrides(model_pairs, cfg.Model, "vary"),
-                         parse_overrides(param_pairs, cfg.Params, "vary"))
+  changes = [next(iter(parse_overrides([pair], cfg.Model if pair.partition("=")[0] in cfg.CHOICES
+                                       else cfg.Params, "vary").items()))
+             for pair in args.vary or ()]
+  variants += cal.varied(variants[0], changes)
   config = cal.CalibrationConfig(variants=tuple(variants),
                                  robots=args.robots, grid=args.grid, seeds=args.seeds,
                                  steps=args.steps)

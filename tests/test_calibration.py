@@ -104,11 +104,14 @@ def test_a_claim_whose_cells_the_design_lacks_is_not_testable_and_the_rest_still
 
 def test_vary_changes_one_thing_of_the_base_each():
   base = cal.defaults_variant()
-  variants = cal.varied(base, {"leave_rule": "only_previous"}, {"camera_colour_noise": 0.01})
-  assert [v.name for v in variants] == ["leave_rule=only_previous", "camera_colour_noise=0.01"]
+  variants = cal.varied(base, [("leave_rule", "only_previous"), ("camera_colour_noise", 0.01),
+                               ("leave_rule", "nothing_else")])
+  assert [v.name for v in variants] == ["leave_rule=only_previous", "camera_colour_noise=0.01",
+                                        "leave_rule=nothing_else"]
   assert variants[0].params == base.params and variants[0].model.leave_rule == "only_previous"
   assert variants[1].model == base.model
   assert variants[1].apply(cal.Params()).camera_colour_noise == 0.01
+  assert variants[2].model.leave_rule == "nothing_else"
 
 
 def test_variant_sets_cover_every_reading_one_at_a_time():
