@@ -188,8 +188,16 @@ class Physics:
   # "default" lets H100/H200 use TF32 (10-bit mantissa), "highest" is float32 throughout; the
   # same on CPU. benchmarks/NOTES.md ("TF32") has what each gives on the GPU.
   matmul_precision: str = "default"
+  # Contact rows the solver gets per substep: 0 keeps every candidate pair (robots x robots,
+  # nest, prey), k > 0 the k deepest (MJX's max_contact_points). Candidates beyond the k deepest
+  # are apart and exert no force, so k above the most simultaneous touches changes no outcome; a
+  # k too small lets bodies pass through each other, which the overlap bound (max_penetration)
+  # catches. benchmarks/NOTES.md ("Fewer contact rows") has the touches counted and the rates.
+  max_contacts: int = 0
 
   def __post_init__(self):
+    require(isinstance(self.max_contacts, int) and self.max_contacts >= 0,
+            f"max_contacts must be an int >= 0 (0: every candidate), got {self.max_contacts}")
     require(self.timestep > 0, f"timestep must be > 0, got {self.timestep}")
     require(isinstance(self.substeps, int) and self.substeps >= 1,
              f"substeps must be an int >= 1, got {self.substeps}")

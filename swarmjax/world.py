@@ -77,7 +77,10 @@ def build_mjcf(setup: Setup, params: Params, physics: Physics) -> str:
       forcerange="{-physics.force_lateral} {physics.force_lateral}"/>
     <velocity site="drive{i}" gear="0 0 0 0 0 1" kv="{physics.kv_yaw}" forcelimited="true"
       forcerange="{-physics.torque_yaw} {physics.torque_yaw}"/>""")
+  custom = ("" if not physics.max_contacts else
+            f'<custom><numeric name="max_contact_points" data="{physics.max_contacts}"/></custom>')
   return f"""<mujoco model="swarmjax-{setup.n_robots}">
+  {custom}
   <option timestep="{physics.timestep}" gravity="0 0 0" integrator="{physics.integrator}"
     solver="{physics.solver}" iterations="{physics.solver_iterations}"
     ls_iterations="{physics.ls_iterations}">

@@ -60,6 +60,19 @@ def test_one_solver_iteration_is_converged():
   np.testing.assert_allclose(gaps_one, gaps_four, atol=2e-4)
 
 
+def test_keeping_the_deepest_contacts_changes_nothing_while_they_cover_every_touch():
+  # Three robots and the nest have 6 candidate pairs; the scene touches two at a time (0-1
+  # head-on, 2 in the nest). The 2 deepest rows give the trajectory of all 6; 1 row does not.
+  pose = [[0.3, 0.6, 0.0], [0.7, 0.6, np.pi], [0.5, 0.0, np.pi]]
+  every, gaps_every = drive(pose, np.ones((3, 2)), 60)
+  two, gaps_two = drive(pose, np.ones((3, 2)), 60, Physics(max_contacts=2))
+  one, _ = drive(pose, np.ones((3, 2)), 60, Physics(max_contacts=1))
+  assert gaps_every.min() < 0
+  np.testing.assert_allclose(np.asarray(two.qpos), np.asarray(every.qpos), atol=1e-5)
+  np.testing.assert_allclose(gaps_two, gaps_every, atol=1e-5)
+  assert np.abs(np.asarray(one.qpos) - np.asarray(every.qpos)).max() > 1e-3
+
+
 def test_drive_tracks_the_command_without_side_slip():
   pose = [[0.0, 2.0, 0.3], [2.0, 0.0, 1.0], [-2.0, 0.0, 2.0]]
   wheels = np.array([[1.0, 1.0], [0.0, 1.0], [-1.0, 1.0]])
