@@ -59,7 +59,8 @@ def bench_one(setup, batch, steps, params, physics, repeats):
       "physics": {"timestep": physics.timestep, "substeps": physics.substeps,
                   "integrator": physics.integrator, "solver": physics.solver,
                   "solver_iterations": physics.solver_iterations,
-                  "ls_iterations": physics.ls_iterations},
+                  "ls_iterations": physics.ls_iterations,
+                  "max_contacts": physics.max_contacts},
       "batch": batch, "steps": steps, "repeats": repeats, "run_s": run_s, "run_s_all": times,
       "compile_s": compile_s, "trials_per_s": batch / run_s,
       "robot_steps_per_s": batch * steps * setup.n_robots / run_s,
@@ -81,6 +82,8 @@ def main(argv=None):
   parser.add_argument("--substeps", type=int, default=sj.Physics().substeps)
   parser.add_argument("--iterations", type=int, default=sj.Physics().solver_iterations)
   parser.add_argument("--ls-iterations", type=int, default=sj.Physics().ls_iterations)
+  parser.add_argument("--max-contacts", type=int, default=sj.Physics().max_contacts,
+                      help="contact rows per substep (Physics.max_contacts; 0: every candidate)")
   parser.add_argument("--r-init", type=float, default=sj.Params().r_init,
                       help="placement radius (larger swarms need more room)")
   parser.add_argument("--out", default=os.path.join(os.path.dirname(__file__), "..", "results",
@@ -88,7 +91,8 @@ def main(argv=None):
   args = parser.parse_args(argv)
   params = sj.Params(r_init=args.r_init)
   physics = sj.Physics(timestep=params.t_control / args.substeps, substeps=args.substeps,
-                       solver_iterations=args.iterations, ls_iterations=args.ls_iterations)
+                       solver_iterations=args.iterations, ls_iterations=args.ls_iterations,
+                       max_contacts=args.max_contacts)
   label = None if args.prey_cm <= 0 else (int(args.prey_cm) if args.prey_cm.is_integer()
                                           else args.prey_cm)
   os.makedirs(args.out, exist_ok=True)
@@ -100,7 +104,8 @@ def main(argv=None):
       result["prey_label_cm"] = label
       stamp = datetime.datetime.now().strftime("%Y%m%dT%H%M%S")
       name = (f"{stamp}-{result['platform']}-n{n}-{args.strategy}-b{batch}-s{args.steps}"
-              f"-sub{args.substeps}-it{args.iterations}.json")
+              f"-sub{args.substeps}-it{args.iterations}"
+              + (f"-k{args.max_contacts}" if args.max_contacts else "") + ".json")
       with open(os.path.join(args.out, name), "w") as f:
         json.dump(result, f, indent=1)
       rows.append(result)

@@ -3,8 +3,9 @@
     python benchmarks/stages.py --robots 10 --batch 1024
 
 Stages: camera (noise-free rays for every robot), control (noise, proximity, transition,
-behaviour, wheel map), physics (the MJX substeps of one control step), and the whole step as the
-rollout runs it (with metrics). Each is jitted on its own over the batch and timed after warm-up.
+behaviour, wheel map), physics (the MJX substeps of one control step), camera + connectivity
+(the per-step tally of the diagnostics) and the whole step as the rollout runs it
+(``trial.step``, diagnostics included). Each is jitted on its own over the batch and timed after warm-up.
 Next to each time: XLA's own estimate of the floating-point operations and bytes the compiled
 stage moves per trial, the rates they imply, and the time the bytes alone would take at the
 card's peak memory bandwidth (the floor for a memory-bound stage). One MJX substep is also
@@ -23,7 +24,7 @@ import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
 import swarmjax as sj  # noqa: E402
-from swarmjax import metrics, world  # noqa: E402
+from swarmjax import metrics, trial, world  # noqa: E402
 from swarmjax.world import mjx  # noqa: E402
 from swarmjax.config import Model  # noqa: E402
 from swarmjax.controller import initial_controller  # noqa: E402
@@ -89,15 +90,13 @@ def main(argv=None):
   def phys(m, data, wheels):
     return world.physics_step(m, data, wheels, params, physics)
 
-  def whole(m, data, ctrl, key, k):
-    pose = world.pose(data)
-    scene = make_scene(pose, ctrl, w)
-    truth = observe(pose, scene, w)
-    reached = metrics.goal_reached(ctrl, truth)
-    new, _, wheels = control(ctrl, pose, truth, scene, key, k, 0, w)
-    data, gap = world.physics_step(m, data, wheels, params, physics)
-    return data, new, reached, gap
+  def links(pose, ctrl):
+    return metrics.connected_members(ctrl, observe(pose, make_scene(pose, ctrl, w), w))
 
+  def whole(m, carry, key, k):  # the rollout's own step, diagnostics included
+    return trial.step(carry, jnp.asarray(0, jnp.int32), m, key, k, w, False)[0]
+
+  carry = jax.vmap(lambda p, c: trial.initial_carry(mjx_model, p, c))(pose, ctrl)
   wheels = jnp.ones((args.batch, args.robots, 2)) * 0.5
   stages = {
       "camera only": (jax.vmap(cam), (pose, ctrl)),
@@ -105,8 +104,8 @@ def main(argv=None):
       "one MJX substep": (jax.vmap(mjx.step, in_axes=(None, 0)), (mjx_model, data)),
       f"physics ({physics.substeps} substeps)": (jax.vmap(phys, in_axes=(None, 0, 0)),
                                                 (mjx_model, data, wheels)),
-      "whole step": (jax.vmap(whole, in_axes=(None, 0, 0, 0, 0, 0)),
-                     (mjx_model, data, ctrl, keys, k)),
+      "camera + connectivity": (jax.vmap(links), (pose, ctrl)),
+      "whole step": (jax.vmap(whole, in_axes=(None, 0, 0, 0)), (mjx_model, carry, keys, k)),
   }
   device = jax.devices()[0].device_kind
   print(f"{device}: {args.robots} robots, batch {args.batch}, {physics.substeps} substeps, "

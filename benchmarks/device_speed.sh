@@ -1,0 +1,20 @@
+#!/usr/bin/env bash
+# One device call for issue 16: the 10-robot goal-search rate at 10,000 steps (batch 8,192) with
+# the default physics and with one lever (Physics.max_contacts=K), the written-in-advance
+# equivalence rule for that lever (benchmarks/equivalence.py), the NumPy + MuJoCo C reference on
+# the machine's CPU cores, and the kernels per control step from the compiled program. Most
+# important first: a call cut short keeps what finished. Everything lands in $OUT.
+# Usage (on the device): bash benchmarks/device_speed.sh <git commit> [K]
+source benchmarks/device_setup.sh || exit 1
+export SWARMJAX_GIT_COMMIT=${1:-unknown}
+K=${2:-8}
+mkdir -p "$OUT/bench"
+run() { local limit=$1; shift; echo "== $*" | tee -a "$OUT/speed.log"
+        timeout "$limit" "$@" 2>&1 | grep -v -i warp | tee -a "$OUT/speed.log"; }
+B="python3 benchmarks/bench.py --out $OUT/bench --steps 10000 --batch 8192"
+run 170 $B
+run 170 $B --max-contacts "$K"
+JAX_PLATFORMS=cpu run 45 python3 benchmarks/bench_reference.py --steps 1000 --out "$OUT/bench"
+run 120 python3 benchmarks/equivalence.py --physics "max_contacts=$K" --seeds 500 --out "$OUT/bench"
+run 60 python3 benchmarks/kernel_count.py --batch 1024 --physics "max_contacts=$K" \
+  --out "$OUT/bench/kernels.json"
