@@ -37,6 +37,12 @@ JOINER_GIVE_UP = (
     "crowded_or_lost",  # ...it perceives more than one chain-member, or loses its previous one
     "lost",  # ...it loses its previous member
 )
+# A positioned chain-member aligns (adjust angle, eq. 3.6) between its previous member and...
+ALIGN_NEXT = (
+    "closest",  # ...the closest robot of the next colour (the thesis's "closest ones")
+    "beyond",  # ...the closest one of the next colour on its far side: more than 90 degrees
+    # from the previous member's bearing, so a member of a chain alongside is not its next
+)
 # A positioned chain-member that perceives no robot and not the nest (condition 6)...
 MEMBER_ALONE = (
     "stays",  # ...keeps its place and its LEDs
@@ -49,12 +55,13 @@ class Model:
   """Readings of the thesis where it is open (docs/model.md says why each default).
 
   leave_rule: condition 2, one of LEAVE_RULES; joiner_give_up: one of JOINER_GIVE_UP;
-  member_alone: one of MEMBER_ALONE.
+  member_alone: one of MEMBER_ALONE; align_next: one of ALIGN_NEXT.
   """
 
   leave_rule: str = "tail_no_explorer"
   joiner_give_up: str = "crowded_or_lost"
   member_alone: str = "stays"
+  align_next: str = "closest"
 
   def __post_init__(self):
     for name, choices in CHOICES.items():
@@ -67,11 +74,11 @@ class Model:
   def v1(cls) -> "Model":
     """The readings the first full grid (results/sweep-v1) was made with (the project's first)."""
     return cls(leave_rule="only_previous", joiner_give_up="crowded_or_lost",
-               member_alone="stays")
+               member_alone="stays", align_next="closest")
 
 
 CHOICES = {"leave_rule": LEAVE_RULES, "joiner_give_up": JOINER_GIVE_UP,
-           "member_alone": MEMBER_ALONE}
+           "member_alone": MEMBER_ALONE, "align_next": ALIGN_NEXT}
 
 STRATEGIES = tuple(STRATEGY_TERMS)
 GRID_PROBABILITIES = (0.001, 0.002, 0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0)

@@ -22,7 +22,8 @@ class Knobs:
   batch.
 
   p_expl_chain, p_chain_expl: float32; terms: (len(MEMBER_TERMS),) float32 strategy
-  multipliers; leave_rule, joiner_give_up, member_alone: int32 codes into the tuples above.
+  multipliers; leave_rule, joiner_give_up, member_alone, align_next: int32 codes into
+  config's tuples of readings.
   """
 
   p_expl_chain: jax.Array
@@ -31,6 +32,7 @@ class Knobs:
   leave_rule: jax.Array
   joiner_give_up: jax.Array
   member_alone: jax.Array
+  align_next: jax.Array
 
 
 def knobs(strategy, model: Model, p_expl_chain, p_chain_expl) -> Knobs:
@@ -52,7 +54,7 @@ def knobs(strategy, model: Model, p_expl_chain, p_chain_expl) -> Knobs:
   return Knobs(p_expl_chain=np.broadcast_to(p_ec, shape).copy(),
                p_chain_expl=np.broadcast_to(p_ce, shape).copy(), terms=terms,
                leave_rule=code("leave_rule"), joiner_give_up=code("joiner_give_up"),
-               member_alone=code("member_alone"))
+               member_alone=code("member_alone"), align_next=code("align_next"))
 
 
 def one(k: Knobs, i) -> Knobs:

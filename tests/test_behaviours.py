@@ -27,8 +27,8 @@ def f_mp(a):  # eq. 3.2
   return np.array([-np.sin(a), np.cos(a)])
 
 
-def force(ctrl, seen, activation=QUIET, strategy="aligning"):
-  return np.asarray(behaviour(ctrl, seen, activation, knob(strategy=strategy), P))
+def force(ctrl, seen, activation=QUIET, strategy="aligning", **model):
+  return np.asarray(behaviour(ctrl, seen, activation, knob(strategy=strategy, **model), P))
 
 
 def test_adjust_distance_attracts_when_far_repels_when_near():
@@ -96,6 +96,19 @@ def test_member_uses_closest_previous_and_next():
   seen = objects((1, B, 0.45, 0.0), (2, B, 0.38, 0.5), (3, R, 0.44, 2.0), (4, R, 0.41, 3.0))
   want = P.g_ad * f_ad(0.38, 0.5, P.d_chain) + P.g_al * (e(0.5) + e(3.0))
   np.testing.assert_allclose(force(member, seen), want, atol=1e-6)
+
+
+def test_align_next_beyond_skips_a_next_colour_beside_the_previous():
+  # The nest behind (pi); a red robot 65 degrees from it (bearing 2.0), the closer one, and
+  # another at 0.3, on the far side. "closest" aligns with the first, "beyond" with the second.
+  member = robot(CNL, colour=G, positioned=True)
+  seen = objects((1, B, 0.38, np.pi), (3, R, 0.30, 2.0), (4, R, 0.44, 0.3))
+  ad = P.g_ad * f_ad(0.38, np.pi, P.d_chain)
+  np.testing.assert_allclose(force(member, seen), ad + P.g_al * (e(np.pi) + e(2.0)), atol=1e-6)
+  np.testing.assert_allclose(force(member, seen, align_next="beyond"),
+                             ad + P.g_al * (e(np.pi) + e(0.3)), atol=1e-6)
+  only_beside = objects((1, B, 0.38, np.pi), (3, R, 0.30, 2.0))
+  np.testing.assert_allclose(force(member, only_beside, align_next="beyond"), ad, atol=1e-6)
 
 
 def test_moving_last_member_adds_perpendicular_only_without_explorers():

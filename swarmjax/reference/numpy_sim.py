@@ -254,7 +254,9 @@ class ReferenceTrial:
         return p.g_ad * adjust(previous, p.d_chain) + p.g_ac * avoid
       t = self.terms
       force = t["adjust"] * p.g_ad * adjust(previous, p.d_chain) + t["avoid"] * p.g_ac * avoid
-      following = self.closest([o for o in seen if o.colour == NEXT[robot.colour]])
+      following = self.closest([o for o in seen if o.colour == NEXT[robot.colour] and (
+          self.options.align_next == "closest"
+          or np.cos(o.bearing - previous.bearing) < 0)])
       if following is not None:
         force = force + t["align"] * p.g_al * (e(previous.bearing) + e(following.bearing))
       same = self.closest([o for o in seen if o.colour == robot.colour])
