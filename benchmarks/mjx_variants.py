@@ -33,6 +33,7 @@ VARIANTS = {
                                  False, False),
     "Newton 4/4": (dict(solver_iterations=4, ls_iterations=4), "", False, False),
     "Newton 1/1 (default)": ({}, "", False, False),
+    "Newton 1/1, 8 deepest contacts": (dict(max_contacts=8), "", False, False),
     "Newton 1/1, no warmstart": ({}, 'eulerdamp="disable" warmstart="disable"', False, False),
     "CG 4/4": (dict(solver="CG", solver_iterations=4, ls_iterations=4), "", False, False),
     "no actuators (forces applied)": ({}, "", True, False),
