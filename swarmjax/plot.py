@@ -5,17 +5,16 @@ import numpy as np
 from swarmjax import world
 from swarmjax.codes import CHAIN_COLOURS, Colour, State
 from swarmjax.config import Params, Setup
+from swarmjax.controller import led_colour, lit
 from swarmjax.trial import Trace
 
 LED_COLOURS = {Colour.EXPLORER: "white", Colour.BLUE: "tab:blue", Colour.GREEN: "tab:green",
                Colour.RED: "tab:red"}
-CHAIN_STATES = (State.CHAIN_LAST, State.CHAIN_NOT_LAST)
 
 
 def led_colours(trace: Trace, step: int) -> np.ndarray:
-  """(n,) colour codes shown at ``step`` of a single-trial trace."""
-  lit = np.isin(trace.ctrl.state[step], CHAIN_STATES) & trace.ctrl.positioned[step]
-  return np.where(lit, trace.ctrl.colour[step], Colour.EXPLORER)
+  """(n,) colour codes shown at ``step`` of a single-trial trace (controller.led_colour)."""
+  return np.asarray(led_colour(trace.ctrl))[step]
 
 
 def snapshots(trace: Trace, setup: Setup, params: Params, steps, path, title: str = "",
@@ -95,16 +94,16 @@ def timeline(trace: Trace, params: Params, path: str, title: str = "") -> None:
 
   state = trace.ctrl.state
   t = np.arange(state.shape[0]) * params.t_control
-  lit = np.isin(state, CHAIN_STATES) & trace.ctrl.positioned
+  is_lit = np.asarray(lit(trace.ctrl))
   connected = trace.connected
-  breaks = (connected[:-1] & ~connected[1:] & lit[1:]).sum(1)
+  breaks = (connected[:-1] & ~connected[1:] & is_lit[1:]).sum(1)
   fig, (top, bottom) = plt.subplots(2, 1, figsize=(9, 5.2), sharex=True, constrained_layout=True)
   counts = np.stack([(state == s).sum(1) for s in State])
   top.stackplot(t, counts, colors=STATE_COLOURS, labels=[s.name.lower() for s in State])
   top.set_ylabel("robots")
   top.set_ylim(0, state.shape[1])
   top.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=8, frameon=False)
-  bottom.plot(t, lit.sum(1), color="tab:blue", label="lit members")
+  bottom.plot(t, is_lit.sum(1), color="tab:blue", label="lit members")
   bottom.plot(t, connected.sum(1), color="tab:green", label="connected to the nest")
   at = np.flatnonzero(breaks)
   bottom.plot(t[1:][at], np.full(at.size, -0.4), "|", color="tab:red", ms=6,
