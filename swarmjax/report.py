@@ -10,8 +10,8 @@ import pandas as pd
 
 from swarmjax.config import STRATEGIES
 from swarmjax.summary import summarize
-from swarmjax.design import EXPERIMENTS, SweepConfig
-from swarmjax.storage import metadata, read_trials, stored_config, write_csv, write_text
+from swarmjax.design import EXPERIMENTS
+from swarmjax.storage import read_trials, recorded_metadata, write_csv, write_text
 
 RATE_RANGES = ((0.0, 1.0), (0.0, 0.5))  # colour ranges of a rate's mean and sd
 
@@ -249,10 +249,10 @@ def write_report(out_dir: str) -> str:
   trials = read_trials(out_dir)
   summary = summarize(trials)
   summary_path = os.path.join(out_dir, "summary.csv")
-  if not os.path.exists(summary_path):  # rebuilt from the tables, as the sweep writes it
-    manifest = stored_config(out_dir)
-    if manifest is not None:
-      write_csv(summary, summary_path, metadata(SweepConfig.from_json(manifest)))
+  if not os.path.exists(summary_path):  # rebuilt from the tables with the sweep's own record
+    recorded = recorded_metadata(out_dir)
+    if recorded is not None:
+      write_csv(summary, summary_path, recorded)
   fig_dir = os.path.join(out_dir, "figures")
   os.makedirs(fig_dir, exist_ok=True)
   lines = ["# swarmjax sweep report", "",

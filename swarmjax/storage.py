@@ -74,13 +74,19 @@ def check_out_dir(out_dir: str, config: SweepConfig, overwrite: bool) -> None:
                        f"{', '.join(changed)}); use another --out, or --overwrite to replace it")
 
 
-def stored_config(out_dir: str) -> Optional[dict]:
-  """The config (as JSON) recorded in ``out_dir/sweep.json``, or None when there is none."""
+def recorded_metadata(out_dir: str) -> Optional[dict]:
+  """``out_dir/sweep.json`` as the sweep wrote it (version, config, seeds), or None."""
   manifest = os.path.join(out_dir, "sweep.json")
   if not os.path.exists(manifest):
     return None
   with open(manifest) as f:
-    return normalized_config(json.load(f)["config"])
+    return json.load(f)
+
+
+def stored_config(out_dir: str) -> Optional[dict]:
+  """The config (as JSON) recorded in ``out_dir/sweep.json``, normalized, or None."""
+  recorded = recorded_metadata(out_dir)
+  return None if recorded is None else normalized_config(recorded["config"])
 
 
 def normalized_config(recorded: Optional[dict]) -> Optional[dict]:
