@@ -199,7 +199,7 @@ class Physics:
   # nest, prey), k > 0 the k deepest (MJX's max_contact_points). Candidates beyond the k deepest
   # are apart and exert no force, so k above the most simultaneous touches changes no outcome; a
   # k too small lets bodies pass through each other, which the overlap bound (max_penetration)
-  # catches. benchmarks/NOTES.md ("Fewer contact rows") has the touches counted and the rates.
+  # catches. benchmarks/NOTES.md ("Count first: contact rows and kernels") has the touches counted.
   max_contacts: int = 0
 
   def __post_init__(self):
