@@ -8,8 +8,9 @@ behaviour, wheel map), physics (the MJX substeps of one control step), camera + 
 (``trial.step``, diagnostics included). Each is jitted on its own over the batch and timed
 after warm-up. Next to each time: XLA's own estimate of the floating-point operations and
 bytes the compiled stage moves per trial, the rates they imply, and the time the bytes alone
-would take at the card's peak memory bandwidth (the floor for a memory-bound stage). One MJX substep is also
-compiled on its own, since XLA counts the body of a loop (the substep scan) only once.
+would take at the card's peak memory bandwidth (the floor for a memory-bound stage). One MJX
+substep is also compiled on its own, since XLA counts the body of a loop (the substep scan)
+only once.
 """
 
 import argparse
