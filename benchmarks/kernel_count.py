@@ -22,14 +22,11 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
-import numpy as np  # noqa: E402
 
 import swarmjax as sj  # noqa: E402
-from swarmjax import trial, world  # noqa: E402
+from benchmarks.stages import batch_start  # noqa: E402
+from swarmjax import trial  # noqa: E402
 from swarmjax.cli import parse_overrides  # noqa: E402
-from swarmjax.config import Model  # noqa: E402
-from swarmjax.controller import initial_controller  # noqa: E402
-from swarmjax.knobs import as_jax, knobs  # noqa: E402
 from swarmjax.world import mjx  # noqa: E402
 
 NOT_KERNELS = {"parameter", "constant", "tuple", "get-tuple-element", "bitcast", "after-all",
@@ -125,13 +122,7 @@ def main(argv=None):
                                                                    "physics"))
   report = {"device": jax.devices()[0].device_kind, "batch": args.batch, "robots": args.robots}
   for label, physics in variants.items():
-    w = trial.World(setup, params, physics)
-    _, mjx_model = world.build_model(setup, params, physics)
-    keys = jax.random.split(jax.random.key(0), args.batch)
-    pose = jax.vmap(lambda k: trial.place_robots(k, w)[0])(keys)
-    ctrl = jax.vmap(lambda _: initial_controller(args.robots))(jnp.arange(args.batch))
-    carry = jax.vmap(lambda p, c: trial.initial_carry(mjx_model, p, c))(pose, ctrl)
-    k = as_jax(knobs("moving", Model(), np.full(args.batch, 0.01), np.full(args.batch, 0.001)))
+    w, mjx_model, keys, _, _, carry, k = batch_start(setup, params, physics, args.batch)
     step = jax.vmap(lambda c, key, kn: trial.step(c, jnp.int32(0), mjx_model, key, kn, w,
                                                   False)[0])
     substep = jax.vmap(lambda d: mjx.step(mjx_model, d))

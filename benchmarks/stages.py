@@ -51,6 +51,19 @@ def timed(fn, *args, repeats=5):
   return float(np.median(times))
 
 
+def batch_start(setup, params, physics, batch):
+  """A batch at its first step: (World, MJX model, keys (B,), pose (B, n, 3), Controller (B, n),
+  the rollout's Carry (B,), Knobs at P e->c 0.01, P c->e 0.001)."""
+  w = World(setup, params, physics)
+  _, mjx_model = world.build_model(setup, params, physics)
+  keys = jax.random.split(jax.random.key(0), batch)
+  pose = jax.vmap(lambda k: place_robots(k, w)[0])(keys)
+  ctrl = jax.vmap(lambda _: initial_controller(setup.n_robots))(jnp.arange(batch))
+  carry = jax.vmap(lambda p, c: trial.initial_carry(mjx_model, p, c))(pose, ctrl)
+  k = as_jax(knobs(setup.strategy, Model(), np.full(batch, 0.01), np.full(batch, 0.001)))
+  return w, mjx_model, keys, pose, ctrl, carry, k
+
+
 def main(argv=None):
   parser = argparse.ArgumentParser(description=__doc__)
   parser.add_argument("--robots", type=int, default=10)
@@ -72,13 +85,8 @@ def main(argv=None):
                        ls_iterations=args.ls_iterations)
   prey = None if args.prey_cm <= 0 else params.prey_distance_for_label(args.prey_cm)
   setup = sj.Setup(args.robots, "moving", prey)
-  w = World(setup, params, physics)
-  _, mjx_model = world.build_model(setup, params, physics)
-  keys = jax.random.split(jax.random.key(0), args.batch)
-  pose = jax.vmap(lambda k: place_robots(k, w)[0])(keys)
-  ctrl = jax.vmap(lambda _: initial_controller(args.robots))(jnp.arange(args.batch))
-  data = jax.vmap(lambda p: world.initial_data(mjx_model, p))(pose)
-  k = as_jax(knobs(setup.strategy, Model(), np.full(args.batch, 0.01), np.full(args.batch, 0.001)))
+  w, mjx_model, keys, pose, ctrl, carry, k = batch_start(setup, params, physics, args.batch)
+  data = carry.data
 
   def cam(pose, ctrl):
     return observe(pose, make_scene(pose, ctrl, w), w)
@@ -97,7 +105,6 @@ def main(argv=None):
   def whole(m, carry, key, k):  # the rollout's own step, diagnostics included
     return trial.step(carry, jnp.asarray(0, jnp.int32), m, key, k, w, False)[0]
 
-  carry = jax.vmap(lambda p, c: trial.initial_carry(mjx_model, p, c))(pose, ctrl)
   wheels = jnp.ones((args.batch, args.robots, 2)) * 0.5
   stages = {
       "camera only": (jax.vmap(cam), (pose, ctrl)),
