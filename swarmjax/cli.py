@@ -357,9 +357,10 @@ def calibrate(args):
           + (f"; not scored (a robot count missing): {', '.join(left)}" if left else ""))
     return scores
   variants = cal.VARIANT_SETS[args.variants]()
-  changes = [next(iter(parse_overrides([pair], cfg.Model if pair.partition("=")[0] in cfg.CHOICES
-                                       else cfg.Params, "vary").items()))
-             for pair in args.vary or ()]
+  changes = []  # (name, value) in the order given: one option may come with two values
+  for pair in args.vary or ():
+    fields = cfg.Model if pair.partition("=")[0] in cfg.CHOICES else cfg.Params
+    changes += parse_overrides([pair], fields, "vary").items()
   variants += cal.varied(variants[0], changes)
   config = cal.CalibrationConfig(variants=tuple(variants),
                                  robots=args.robots, grid=args.grid, seeds=args.seeds,
