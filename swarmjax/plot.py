@@ -1,5 +1,6 @@
 """Top-down pictures of a trial: nest, prey, robots coloured by LED state, trajectories."""
 
+import jax
 import numpy as np
 
 from swarmjax import world
@@ -14,7 +15,7 @@ LED_COLOURS = {Colour.EXPLORER: "white", Colour.BLUE: "tab:blue", Colour.GREEN: 
 
 def led_colours(trace: Trace, step: int) -> np.ndarray:
   """(n,) colour codes shown at ``step`` of a single-trial trace (controller.led_colour)."""
-  return np.asarray(led_colour(trace.ctrl))[step]
+  return np.asarray(led_colour(jax.tree_util.tree_map(lambda x: x[step], trace.ctrl)))
 
 
 def snapshots(trace: Trace, setup: Setup, params: Params, steps, path, title: str = "",
