@@ -199,8 +199,10 @@ class Physics:
   # nest, prey), k > 0 the k deepest (MJX's max_contact_points). Candidates beyond the k deepest
   # are apart and exert no force, so k above the most simultaneous touches changes no outcome; a
   # k too small lets bodies pass through each other, which the overlap bound (max_penetration)
-  # catches. benchmarks/NOTES.md ("Count first: contact rows and kernels") has the touches counted.
-  max_contacts: int = 0
+  # catches. The default 8 is 8 times the most touches counted; it passed issue 16's equivalence
+  # rule on the GPU and reproduces the smoke tables of k = 0 to the bit (benchmarks/NOTES.md,
+  # "Count first: contact rows and kernels" and its outcome).
+  max_contacts: int = 8
 
   def __post_init__(self):
     require(isinstance(self.max_contacts, int) and self.max_contacts >= 0,
