@@ -13,7 +13,7 @@ import jax.numpy as jnp
 
 from swarmjax.codes import Colour, State, is_chain_member_colour, previous_mask, \
   is_robot_colour, successor
-from swarmjax.config import ALIGN_NEXT, MEMBER_TERMS, Params
+from swarmjax.config import MEMBER_TERMS, Params
 from swarmjax.controller import Controller, closest, mode
 from swarmjax.knobs import Knobs
 from swarmjax.perception import Objects
@@ -92,8 +92,9 @@ def behaviour(ctrl: Controller, objects: Objects, activation, knobs: Knobs, para
 
   # Chain-members and joiners: relative to the closest previous/next/same-colour members.
   prev, has_prev = closest(previous_mask(ctrl.colour, colour, objects.seen), objects)
-  beyond = (jnp.cos(alpha - alpha[prev]) < 0) | (knobs.align_next != ALIGN_NEXT.index("beyond"))
+  beyond = (jnp.cos(alpha - alpha[prev]) < 0) | ~knobs.reads("align_next", "beyond")
   nxt, has_next = closest(objects.seen & (colour == successor(ctrl.colour)) & beyond, objects)
+  aligns = has_next & ~(knobs.reads("head_align", "never") & (colour[prev] == Colour.NEST))
   same, has_same = closest(objects.seen & (colour == ctrl.colour), objects)
   f_ad_prev = params.g_ad * adjust_distance(d[prev], alpha[prev], params.d_chain, params)
   f_joining = f_ad_prev + f_ac
@@ -101,7 +102,7 @@ def behaviour(ctrl: Controller, objects: Objects, activation, knobs: Knobs, para
   sees_explorer = (objects.seen & (colour == Colour.EXPLORER)).any()
   leads = (ctrl.state == State.CHAIN_LAST) & ~sees_explorer
   f_member = (terms[ADJUST] * f_ad_prev + terms[AVOID] * f_ac
-              + jnp.where(has_next,
+              + jnp.where(aligns,
                           terms[ALIGN] * params.g_al * adjust_angle(alpha[prev], alpha[nxt]), 0.0)
               + jnp.where(has_same,
                           terms[MERGE] * params.g_me * merge(d[same], alpha[same], params), 0.0)

@@ -25,7 +25,7 @@ STRATEGY_TERMS = {
 }
 
 # Condition 2 (a chain-member leaves its chain), readings of "only the previous chain colour
-# detected": index = code in Knobs.leave_rule.
+# detected": index = Knobs.code("leave_rule").
 LEAVE_RULES = (
     "only_previous",  # the previous member is perceived, and nothing of any other colour
     "nothing_else",  # nothing of any colour but the previous one (the previous may be unseen)
@@ -43,6 +43,12 @@ ALIGN_NEXT = (
     "beyond",  # ...the closest one of the next colour on its far side: more than 90 degrees
     # from the previous member's bearing, so a member of a chain alongside is not its next
 )
+# The first member of a chain, whose previous is the nest, aligns (adjust angle, eq. 3.6)...
+HEAD_ALIGN = (
+    "with_nest",  # ...between the nest and its next member, as any member between its neighbours
+    "never",  # ...never: the nest is its reference for distance alone; members from the second on
+    # align
+)
 # A positioned chain-member that perceives no robot and not the nest (condition 6)...
 MEMBER_ALONE = (
     "stays",  # ...keeps its place and its LEDs
@@ -55,13 +61,15 @@ class Model:
   """Readings of the thesis where it is open (docs/model.md says why each default).
 
   leave_rule: condition 2, one of LEAVE_RULES; joiner_give_up: one of JOINER_GIVE_UP;
-  member_alone: one of MEMBER_ALONE; align_next: one of ALIGN_NEXT.
+  member_alone: one of MEMBER_ALONE; align_next: one of ALIGN_NEXT; head_align: one of
+  HEAD_ALIGN.
   """
 
   leave_rule: str = "tail_no_explorer"
   joiner_give_up: str = "crowded_or_lost"
   member_alone: str = "stays"
   align_next: str = "closest"
+  head_align: str = "with_nest"
 
   def __post_init__(self):
     for name, choices in CHOICES.items():
@@ -74,11 +82,11 @@ class Model:
   def v1(cls) -> "Model":
     """The readings the first full grid (results/sweep-v1) was made with (the project's first)."""
     return cls(leave_rule="only_previous", joiner_give_up="crowded_or_lost",
-               member_alone="stays", align_next="closest")
+               member_alone="stays", align_next="closest", head_align="with_nest")
 
 
 CHOICES = {"leave_rule": LEAVE_RULES, "joiner_give_up": JOINER_GIVE_UP,
-           "member_alone": MEMBER_ALONE, "align_next": ALIGN_NEXT}
+           "member_alone": MEMBER_ALONE, "align_next": ALIGN_NEXT, "head_align": HEAD_ALIGN}
 
 STRATEGIES = tuple(STRATEGY_TERMS)
 GRID_PROBABILITIES = (0.001, 0.002, 0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0)

@@ -16,7 +16,7 @@ import numpy as np
 
 from swarmjax.codes import Colour, State, is_chain_member_colour, is_chain_state, \
   previous_mask, is_robot_colour, successor
-from swarmjax.config import MEMBER_ALONE, Params
+from swarmjax.config import Params
 from swarmjax.knobs import Knobs
 from swarmjax.perception import Objects
 
@@ -168,15 +168,15 @@ def conditions(ctrl: Controller, objects: Objects, u, knobs: Knobs, params: Para
       Cond.NO_MEMBER_NO_ROBOT: ~any_member & ~any_robot,
       Cond.NO_MEMBER_ROBOT: ~any_member & any_robot,
       Cond.JOIN: (n_members == 1) & (u < knobs.p_expl_chain),
-      Cond.GIVE_UP: give_up[knobs.joiner_give_up],
+      Cond.GIVE_UP: give_up[knobs.code("joiner_give_up")],
       Cond.REACHED: prev_seen & (objects.dist[prev] >= params.d_chain),
       Cond.NEST: sees(Colour.NEST),
       Cond.MERGE: merge,
-      Cond.LEAVE: (u < knobs.p_chain_expl) & may_leave[knobs.leave_rule],
+      Cond.LEAVE: (u < knobs.p_chain_expl) & may_leave[knobs.code("leave_rule")],
       Cond.NEXT: sees_next,
       Cond.NO_NEXT: ~sees_next,
       Cond.MEMBER: any_member,
-      Cond.ALONE: ~any_member & ~any_robot & (knobs.member_alone == MEMBER_ALONE.index("lost")),
+      Cond.ALONE: ~any_member & ~any_robot & knobs.reads("member_alone", "lost"),
   }
   return jnp.stack([values[c] for c in Cond])
 

@@ -22,17 +22,26 @@ class Knobs:
   batch.
 
   p_expl_chain, p_chain_expl: float32; terms: (len(MEMBER_TERMS),) float32 strategy
-  multipliers; leave_rule, joiner_give_up, member_alone, align_next: int32 codes into
-  config's tuples of readings.
+  multipliers; readings: (len(CHOICES),) int32, the code of each open reading of ``Model`` (its
+  index in config's tuple of choices), in CHOICES order. A new reading is a new CHOICES entry
+  and a Model field; nothing here changes.
   """
 
   p_expl_chain: jax.Array
   p_chain_expl: jax.Array
   terms: jax.Array
-  leave_rule: jax.Array
-  joiner_give_up: jax.Array
-  member_alone: jax.Array
-  align_next: jax.Array
+  readings: jax.Array
+
+  def code(self, name: str):
+    """The int32 code of reading ``name`` (the index of the chosen value in CHOICES[name])."""
+    return self.readings[..., READING_NAMES.index(name)]
+
+  def reads(self, name: str, value: str):
+    """True where reading ``name`` is ``value``."""
+    return self.code(name) == CHOICES[name].index(value)
+
+
+READING_NAMES = tuple(CHOICES)
 
 
 def knobs(strategy, model: Model, p_expl_chain, p_chain_expl) -> Knobs:
@@ -46,15 +55,10 @@ def knobs(strategy, model: Model, p_expl_chain, p_chain_expl) -> Knobs:
   terms = np.array([[STRATEGY_TERMS[s][t] for t in MEMBER_TERMS] for s in names.ravel()],
                    np.float32).reshape(*shape, len(MEMBER_TERMS))
 
-  def code(name):
-    choices = CHOICES[name]
-    return np.array([choices.index(getattr(m, name)) for m in models.ravel()],
-                    np.int32).reshape(shape)
-
+  readings = np.array([[CHOICES[name].index(getattr(m, name)) for name in READING_NAMES]
+                       for m in models.ravel()], np.int32).reshape(*shape, len(READING_NAMES))
   return Knobs(p_expl_chain=np.broadcast_to(p_ec, shape).copy(),
-               p_chain_expl=np.broadcast_to(p_ce, shape).copy(), terms=terms,
-               leave_rule=code("leave_rule"), joiner_give_up=code("joiner_give_up"),
-               member_alone=code("member_alone"), align_next=code("align_next"))
+               p_chain_expl=np.broadcast_to(p_ce, shape).copy(), terms=terms, readings=readings)
 
 
 def one(k: Knobs, i) -> Knobs:

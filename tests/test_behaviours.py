@@ -111,6 +111,22 @@ def test_align_next_beyond_skips_a_next_colour_beside_the_previous():
   np.testing.assert_allclose(force(member, only_beside, align_next="beyond"), ad, atol=1e-6)
 
 
+def test_head_align_never_leaves_the_first_member_to_adjust_distance_alone():
+  # A blue first member: the nest behind, its green next member ahead and to the left. With
+  # "with_nest" it aligns between the two; with "never" only the nest's distance acts. A green
+  # member (previous: a blue robot) aligns under both readings.
+  head = robot(CNL, colour=B, positioned=True)
+  seen = objects((NEST, Colour.NEST, 0.35, np.pi), (1, G, 0.42, 0.6))
+  ad = P.g_ad * f_ad(0.35, np.pi, P.d_chain)
+  np.testing.assert_allclose(force(head, seen), ad + P.g_al * (e(np.pi) + e(0.6)), atol=1e-6)
+  np.testing.assert_allclose(force(head, seen, head_align="never"), ad, atol=1e-6)
+  second = robot(CNL, colour=G, positioned=True)
+  seen = objects((1, B, 0.38, np.pi), (3, R, 0.44, 0.3))
+  np.testing.assert_allclose(force(second, seen, head_align="never"),
+                             P.g_ad * f_ad(0.38, np.pi, P.d_chain) + P.g_al * (e(np.pi) + e(0.3)),
+                             atol=1e-6)
+
+
 def test_moving_last_member_adds_perpendicular_only_without_explorers():
   last = robot(CL, colour=G, positioned=True)
   alone = objects((1, B, 0.42, 0.3))

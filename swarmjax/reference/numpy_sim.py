@@ -257,7 +257,8 @@ class ReferenceTrial:
       following = self.closest([o for o in seen if o.colour == NEXT[robot.colour] and (
           self.options.align_next == "closest"
           or np.cos(o.bearing - previous.bearing) < 0)])
-      if following is not None:
+      head_skips = self.options.head_align == "never" and previous.colour == Colour.NEST
+      if following is not None and not head_skips:
         force = force + t["align"] * p.g_al * (e(previous.bearing) + e(following.bearing))
       same = self.closest([o for o in seen if o.colour == robot.colour])
       if same is not None:
