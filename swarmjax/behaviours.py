@@ -11,10 +11,9 @@ otherwise. With ``alpha`` the bearing *to* the member (as eq. 3.6 and 3.7 need),
 
 import jax.numpy as jnp
 
-from swarmjax.codes import Colour, State, is_chain_member_colour, previous_mask, \
-  is_robot_colour, successor
+from swarmjax.codes import Colour, State, successor
 from swarmjax.config import MEMBER_TERMS, Params
-from swarmjax.controller import Controller, closest, mode
+from swarmjax.controller import Controller, closest, mode, neighbours
 from swarmjax.knobs import Knobs
 from swarmjax.perception import Objects
 
@@ -58,13 +57,13 @@ def further_along(colour_a, colour_b):
   return (colour_b == successor(colour_a)) | ((colour_a == Colour.NEST) & (colour_b != Colour.NEST))
 
 
-def choose_member(objects: Objects, forward):
+def choose_member(member, objects: Objects, forward):
   """Index of the chain-member an explorer navigates by, and whether it has one (Fig. 3.7).
+  member: (n_obj,) the perceived chain-members (``Neighbours.member``).
 
   Of the two closest perceived chain-members, a forward explorer takes the one further along the
   sequence, a backward explorer the other; with equal colours, the closer.
   """
-  member = objects.seen & is_chain_member_colour(objects.colour)
   first, has_first = closest(member, objects)
   second, has_second = closest(member & (jnp.arange(member.shape[0]) != first), objects)
   ca, cb = objects.colour[first], objects.colour[second]
@@ -83,19 +82,20 @@ def behaviour(ctrl: Controller, objects: Objects, activation, knobs: Knobs, para
 
   # Explorers: circle the chosen chain-member at d_expl. A robot that gave up joining this step
   # may be an explorer without any member in view: it only avoids collisions until it is lost.
+  nb = neighbours(ctrl.colour, objects)
   forward = ctrl.state == State.FORWARD_EXPLORER
-  chosen, has_member = choose_member(objects, forward)
+  chosen, has_member = choose_member(nb.member, objects, forward)
   f_explorer = jnp.where(
       has_member,
       params.g_ad * adjust_distance(d[chosen], alpha[chosen], params.d_expl, params)
       + params.g_mp * move_perpendicular(alpha[chosen]), 0.0) + f_ac
 
   # Chain-members and joiners: relative to the closest previous/next/same-colour members.
-  prev, has_prev = closest(previous_mask(ctrl.colour, colour, objects.seen), objects)
+  prev, has_prev = nb.prev, nb.has_prev
   beyond = (jnp.cos(alpha - alpha[prev]) < 0) | ~knobs.reads("align_next", "beyond")
-  nxt, has_next = closest(objects.seen & (colour == successor(ctrl.colour)) & beyond, objects)
+  nxt, has_next = closest(nb.next & beyond, objects)
   aligns = has_next & ~(knobs.reads("head_align", "never") & (colour[prev] == Colour.NEST))
-  same, has_same = closest(objects.seen & (colour == ctrl.colour), objects)
+  same, has_same = closest(nb.same, objects)
   f_ad_prev = params.g_ad * adjust_distance(d[prev], alpha[prev], params.d_chain, params)
   f_joining = f_ad_prev + f_ac
   terms = knobs.terms
@@ -111,7 +111,7 @@ def behaviour(ctrl: Controller, objects: Objects, activation, knobs: Knobs, para
   f_member = jnp.where(has_prev, f_member, 0.0)  # no reference point: stand still
 
   # Lost near other robots: keep d_lost from each of them.
-  robot = objects.seen & is_robot_colour(colour)
+  robot = nb.robot
   f_lost = params.g_ad * jnp.where(
       robot[:, None], adjust_distance(jnp.where(robot, d, 0.0), alpha, params.d_lost, params),
       0.0).sum(0) + f_ac

@@ -136,6 +136,39 @@ def closest(mask, objects: Objects):
   return jnp.argmin(jnp.where(mask, objects.dist, jnp.inf)), mask.any()
 
 
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True)
+class Neighbours:
+  """What one robot makes of its perception for a chain colour: masks (n_obj,) bool over the
+  perceived objects, and its closest previous member. ``neighbours`` derives it; the transition
+  reads it for the robot's colour before the step, the behaviours for its colour after it (a
+  join changes the colour in between).
+
+  member: blue, green, red or the nest; robot: any robot, LEDs off or lit; previous: candidates
+  for the previous member (codes.previous_mask); next: robots of the next colour; same: robots of
+  this colour; prev: index of the closest previous candidate () int32, has_prev () bool.
+  """
+
+  member: jax.Array
+  robot: jax.Array
+  previous: jax.Array
+  next: jax.Array
+  same: jax.Array
+  prev: jax.Array
+  has_prev: jax.Array
+
+
+def neighbours(colour, objects: Objects) -> Neighbours:
+  """Neighbours of a robot of chain colour ``colour`` (scalar) in its perception (n_obj,)."""
+  seen, perceived = objects.seen, objects.colour
+  previous = previous_mask(colour, perceived, seen)
+  prev, has_prev = closest(previous, objects)
+  return Neighbours(member=seen & is_chain_member_colour(perceived),
+                    robot=seen & is_robot_colour(perceived), previous=previous,
+                    next=seen & (perceived == successor(colour)),
+                    same=seen & (perceived == colour), prev=prev, has_prev=has_prev)
+
+
 def wrap_angle(angle):
   """To (-pi, pi]."""
   return jnp.arctan2(jnp.sin(angle), jnp.cos(angle))
@@ -145,20 +178,15 @@ def conditions(ctrl: Controller, objects: Objects, u, knobs: Knobs, params: Para
   """(len(Cond),) bool for one robot: its registers (scalars), perception (n_obj,) and the
   trial's knobs (scalars)."""
   seen, colour = objects.seen, objects.colour
-  member = seen & is_chain_member_colour(colour)
-  robot = seen & is_robot_colour(colour)
-  n_members = member.sum()
-  any_member, any_robot = member.any(), robot.any()
-
-  next_colour = successor(ctrl.colour)
-  prev_mask = previous_mask(ctrl.colour, colour, seen)
-  prev, prev_seen = closest(prev_mask, objects)
-  same = seen & (colour == ctrl.colour)
+  nb = neighbours(ctrl.colour, objects)
+  n_members = nb.member.sum()
+  any_member, any_robot = nb.member.any(), nb.robot.any()
+  prev, prev_seen = nb.prev, nb.has_prev
   body_gap = objects.dist - params.r_sbot
   clockwise = wrap_angle(objects.bearing - objects.bearing[prev]) < 0
-  merge = prev_seen & (same & (body_gap < params.d_merge) & clockwise).any()
-  nothing_else = jnp.all(~seen | prev_mask)
-  sees_next = (seen & (colour == next_colour)).any()
+  merge = prev_seen & (nb.same & (body_gap < params.d_merge) & clockwise).any()
+  nothing_else = jnp.all(~seen | nb.previous)
+  sees_next = nb.next.any()
   sees = lambda c: (seen & (colour == c)).any()  # noqa: E731
   may_leave = jnp.stack([prev_seen & nothing_else, nothing_else,
                          ~sees_next & ~sees(Colour.EXPLORER) & ~sees(Colour.PREY)])
@@ -195,8 +223,7 @@ def transition(ctrl: Controller, objects: Objects, u, knobs: Knobs, step, params
   target = jnp.where(target == RESTORE_TARGET, ctrl.saved, target)
   state = jnp.where(fired, target, ctrl.state)
 
-  member = objects.seen & is_chain_member_colour(objects.colour)
-  joined_member = jnp.argmax(member)  # the one chain-member perceived when JOIN fires
+  joined_member = jnp.argmax(neighbours(ctrl.colour, objects).member)  # the one when JOIN fires
   joins = effect == Effect.JOIN
   colour = jnp.where(joins, successor(objects.colour[joined_member]), ctrl.colour)
   unchains = (effect == Effect.UNCHAIN) | (effect == Effect.LOSE)

@@ -6,6 +6,7 @@ import pytest
 from scenes import NEST, knob, objects, robot
 from swarmjax.behaviours import behaviour, choose_member, wheel_speeds
 from swarmjax.codes import Colour, State
+from swarmjax.controller import neighbours
 from swarmjax.config import STRATEGY_TERMS, Params
 
 P = Params()
@@ -25,6 +26,10 @@ def f_ad(d, a, target):  # eq. 3.1 with the sign its text describes (behaviours 
 
 def f_mp(a):  # eq. 3.2
   return np.array([-np.sin(a), np.cos(a)])
+
+
+def choose(seen, forward):  # the explorer's pick among the members it perceives
+  return choose_member(neighbours(Colour.NONE, seen).member, seen, forward)
 
 
 def force(ctrl, seen, activation=QUIET, strategy="aligning", **model):
@@ -74,13 +79,13 @@ def test_avoid_collisions_eq_3_3():
 ])
 def test_explorer_chooses_member_by_sequence(a, b, forward_pick, backward_pick):
   seen = objects((a[0], a[1], 0.2, 0.0), (b[0], b[1], 0.3, 1.0))
-  assert choose_member(seen, True)[0] == forward_pick
-  assert choose_member(seen, False)[0] == backward_pick
+  assert choose(seen, True)[0] == forward_pick
+  assert choose(seen, False)[0] == backward_pick
 
 
 def test_explorer_same_colours_takes_the_closer():
   seen = objects((1, G, 0.35, 0.0), (2, G, 0.25, 1.0), (3, B, 0.45, 2.0))
-  assert choose_member(seen, True)[0] == 2 and choose_member(seen, False)[0] == 2
+  assert choose(seen, True)[0] == 2 and choose(seen, False)[0] == 2
 
 
 def test_aligning_member_eqs_3_5_to_3_9():
