@@ -18,6 +18,7 @@ from swarmjax.codes import State
 from swarmjax.config import Model, Params, Physics, Setup, check_probabilities, setup_id
 from swarmjax.controller import Cond
 from swarmjax.knobs import as_jax, knobs, one
+from swarmjax.schema import conform
 from swarmjax.trial import Outcome, World, rollout
 
 
@@ -109,7 +110,7 @@ def run_batch(setup: Setup, seeds, p_expl_chain, p_chain_expl, n_steps: int,
 
 def outcome_frame(setup: Setup, seeds, p_expl_chain, p_chain_expl, outcome: Outcome,
                   prey_label_cm=None, experiment=None) -> pd.DataFrame:
-  """One row per trial, in the sweep tables' columns (README, "Trial columns"): the setup, its
+  """One row per trial, in the sweep tables' columns (``schema.TRIAL``): the setup, its
   inputs and its measures (SI units; ``prey_distance_cm`` is the prey's label, by default its
   distance in cm; ``experiment`` a name of swarmjax.design.EXPERIMENTS, by default the thesis's
   experiment with or without a prey)."""
@@ -142,7 +143,7 @@ def outcome_frame(setup: Setup, seeds, p_expl_chain, p_chain_expl, outcome: Outc
   for state in State:
     frame[f"final_{state.name.lower()}"] = counts[:, state]
   frame = frame.assign(**diagnostic_columns(outcome))
-  return frame
+  return conform(frame)
 
 
 def diagnostic_columns(outcome: Outcome) -> dict:

@@ -14,12 +14,13 @@ import warnings
 import numpy as np
 import pandas as pd
 
+from swarmjax import schema
 from swarmjax.codes import State
 from swarmjax.summary import summarize
 from swarmjax.design import EXPERIMENTS, SweepConfig
 from swarmjax.storage import normalized_config, read_csv_metadata, read_metadata, stored_config
 
-TRIAL_KEYS = ["p_expl_chain", "p_chain_expl", "seed"]
+TRIAL_KEYS = list(schema.TRIAL_KEYS)
 
 
 @dataclasses.dataclass
@@ -91,7 +92,9 @@ def check_sweep(out_dir: str, partial: bool = False) -> Report:
 
 def _check_table(frame: pd.DataFrame, spec, config: SweepConfig, expected: pd.DataFrame):
   """Problems of one setup table (list of strings)."""
-  problems = []
+  problems = schema.problems(frame)
+  if any(c not in frame.columns for c in schema.core()):
+    return problems  # the checks below need every core column
   duplicated = int(frame.duplicated(TRIAL_KEYS).sum())
   if duplicated:
     problems.append(f"{duplicated} trial(s) appear more than once")

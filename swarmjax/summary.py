@@ -9,10 +9,11 @@ import numpy as np
 import pandas as pd
 
 from swarmjax.design import EXPERIMENTS
+from swarmjax.schema import PAIR, SETUP, SUMMARY_MEANS, names
 
-SETUP_COLUMNS = ["setup_id", "experiment", "strategy", "n_robots", "prey_distance_cm"]
-PAIR_COLUMNS = ["p_expl_chain", "p_chain_expl"]
-MEAN_METRICS = ["n_chains", "max_distance_m", "chain_length", "completion_time_s"]
+SETUP_COLUMNS = names(SETUP)
+PAIR_COLUMNS = names(PAIR)
+MEAN_METRICS = list(SUMMARY_MEANS)
 Z95 = 1.959963984540054
 GOAL_COLUMNS = ("success_rate", "success_low95", "success_high95", "completion_time_s_mean",
                 "completion_time_s_sd")
