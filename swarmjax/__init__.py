@@ -11,7 +11,7 @@ from swarmjax.config import GRID_PROBABILITIES, STRATEGIES, Model, Params, Physi
 
 __version__ = "0.1.0"
 _LAZY = {"compiled_batch": "batch", "outcome_frame": "batch", "run_batch": "batch",
-         "run_scenario": "batch", "Colour": "codes", "State": "codes", "Outcome": "trial",
+         "run_scenario": "batch", "Colour": "codes", "State": "codes", "Outcome": "metrics",
          "Trace": "trial"}
 __all__ = ["GRID_PROBABILITIES", "STRATEGIES", "Model", "Params", "Physics", "Setup",
            "__version__", *_LAZY]

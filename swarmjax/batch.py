@@ -19,7 +19,8 @@ from swarmjax.config import Model, Params, Physics, Setup, check_probabilities, 
 from swarmjax.controller import Cond
 from swarmjax.knobs import as_jax, knobs, one
 from swarmjax.schema import conform
-from swarmjax.trial import Outcome, World, rollout
+from swarmjax.metrics import Outcome
+from swarmjax.trial import World, rollout
 
 
 def compiled_batch(setup: Setup, params: Params, physics: Physics, n_steps: int,

@@ -197,7 +197,7 @@ def run_calibration(config: CalibrationConfig, out_dir: str, chunk: Optional[int
   from swarmjax.batch import compiled_batch, diagnostic_columns
   from swarmjax.storage import git_commit
   from swarmjax.sweep import auto_chunk
-  from swarmjax.trial import Outcome
+  from swarmjax.metrics import Outcome
 
   os.makedirs(os.path.join(out_dir, "chunks"), exist_ok=True)
   _own_folder(os.path.join(out_dir, "calibration.json"), {"config": config.to_json()})
@@ -258,7 +258,7 @@ def run_goal_cells(config: CalibrationConfig, out_dir: str, seeds: tuple,
   import jax
 
   from swarmjax.batch import compiled_batch
-  from swarmjax.trial import Outcome
+  from swarmjax.metrics import Outcome
 
   os.makedirs(os.path.join(out_dir, "goal-chunks"), exist_ok=True)
   recorded = config.to_json()

@@ -6,10 +6,12 @@ nest, a link being a lit member that perceives a lit member of its previous colo
 blue, the nest).
 """
 
+from typing import NamedTuple
+
 import jax
 import jax.numpy as jnp
 
-from swarmjax.codes import Colour, predecessor
+from swarmjax.codes import Colour, N_STATES, predecessor
 from swarmjax.controller import Controller, led_colour, lit
 from swarmjax.perception import Objects
 
@@ -64,3 +66,69 @@ def sees_prey(connected, objects: Objects):
 def goal_reached(ctrl: Controller, objects: Objects):
   """Some connected chain-member perceives the prey."""
   return sees_prey(connected_members(ctrl, objects), objects)
+
+
+class Outcome(NamedTuple):
+  """Per-trial results (scalars unless said), at the end unless said otherwise.
+
+  chain_length: members of the longest connected chain; max_distance: nest centre to the
+  farthest connected member (m), max_distance_any: to the farthest lit member, connected or not;
+  completion_time: first time (s) a connected member saw the prey, the horizon when never;
+  max_penetration: deepest overlap of two bodies over the whole trial (m); state_counts
+  (N_STATES,): robots per state at the end. Diagnostics over the whole trial: state_time
+  (N_STATES,) fraction of robot-time spent in each state; lit_mean, connected_mean: lit and
+  connected members, averaged over the steps; link_breaks: times a connected member lost its
+  connection while staying lit; transitions (len(Cond),): state changes by the condition that
+  fired them.
+  """
+
+  n_chains: jax.Array
+  max_distance: jax.Array
+  chain_length: jax.Array
+  success: jax.Array
+  completion_time: jax.Array
+  max_penetration: jax.Array
+  nan: jax.Array
+  placement_failed: jax.Array
+  state_counts: jax.Array
+  max_distance_any: jax.Array
+  n_lit: jax.Array
+  n_connected: jax.Array
+  state_time: jax.Array
+  lit_mean: jax.Array
+  connected_mean: jax.Array
+  link_breaks: jax.Array
+  transitions: jax.Array
+
+
+def outcome(end, pose, truth: Objects, n_steps: int, has_prey: bool, nest_centre,
+            placement_failed, t_control: float) -> Outcome:
+  """A trial's Outcome from the rollout's final carry ``end`` (trial.Carry: the controller and
+  the counters kept over the steps), the final pose (n, 3) and the noise-free perception there."""
+  ctrl = end.ctrl
+  depth = chain_depth(ctrl, truth)
+  connected = depth > 0
+  success_step = end.success_step
+  if has_prey:
+    reached = sees_prey(connected, truth) & (success_step < 0)
+    success_step = jnp.where(reached, n_steps, success_step)
+  success = success_step >= 0
+  robot_steps = n_steps * ctrl.state.shape[0]
+  return Outcome(
+      n_chains=n_chains(ctrl, truth).astype(jnp.int32),
+      max_distance=farthest(connected, pose[:, :2], nest_centre),
+      chain_length=depth.max(),
+      success=success,
+      completion_time=jnp.where(success, success_step, n_steps) * t_control,
+      max_penetration=jnp.maximum(-end.min_gap, 0.0),
+      nan=end.nan,
+      placement_failed=placement_failed,
+      state_counts=(ctrl.state[:, None] == jnp.arange(N_STATES)[None]).sum(0).astype(jnp.int32),
+      max_distance_any=farthest(lit(ctrl), pose[:, :2], nest_centre),
+      n_lit=lit(ctrl).sum().astype(jnp.int32),
+      n_connected=connected.sum().astype(jnp.int32),
+      state_time=end.state_steps / robot_steps,
+      lit_mean=end.lit_steps / n_steps,
+      connected_mean=end.connected_steps / n_steps,
+      link_breaks=end.link_breaks,
+      transitions=end.transitions)

@@ -71,45 +71,12 @@ class Trace(NamedTuple):
   connected: jax.Array
 
 
-class Outcome(NamedTuple):
-  """Per-trial results (scalars unless said), at the end unless said otherwise.
-
-  chain_length: members of the longest connected chain; max_distance: nest centre to the
-  farthest connected member (m), max_distance_any: to the farthest lit member, connected or not;
-  completion_time: first time (s) a connected member saw the prey, the horizon when never;
-  max_penetration: deepest overlap of two bodies over the whole trial (m); state_counts
-  (N_STATES,): robots per state at the end. Diagnostics over the whole trial: state_time
-  (N_STATES,) fraction of robot-time spent in each state; lit_mean, connected_mean: lit and
-  connected members, averaged over the steps; link_breaks: times a connected member lost its
-  connection while staying lit; transitions (len(Cond),): state changes by the condition that
-  fired them.
-  """
-
-  n_chains: jax.Array
-  max_distance: jax.Array
-  chain_length: jax.Array
-  success: jax.Array
-  completion_time: jax.Array
-  max_penetration: jax.Array
-  nan: jax.Array
-  placement_failed: jax.Array
-  state_counts: jax.Array
-  max_distance_any: jax.Array
-  n_lit: jax.Array
-  n_connected: jax.Array
-  state_time: jax.Array
-  lit_mean: jax.Array
-  connected_mean: jax.Array
-  link_breaks: jax.Array
-  transitions: jax.Array
-
-
 class Carry(NamedTuple):
   """What the rollout's scan carries from one control step to the next (one trial).
 
   data: MJX data; ctrl: Controller (n,); success_step: first step a connected member saw the
   prey (-1 none); min_gap: smallest body gap so far (m); nan: a NaN appeared; connected (n,):
-  connected members at the previous step; tallies of the diagnostics (see Outcome): state_steps
+  connected members at the previous step; tallies of the diagnostics (see metrics.Outcome): state_steps
   (N_STATES,), lit_steps, connected_steps, link_breaks, transitions (len(Cond),).
   """
 
@@ -267,7 +234,7 @@ def step(carry: Carry, t, mjx_model, run_key, knobs: Knobs, w: World, record: bo
 
 def rollout(mjx_model, seed, knobs: Knobs, w: World, n_steps: int, record: bool = False,
             start: Optional[tuple] = None):
-  """Simulates one trial for ``n_steps`` control steps. Returns (Outcome, Trace or None).
+  """Simulates one trial for ``n_steps`` control steps. Returns (metrics.Outcome, Trace or None).
 
   ``knobs``: the trial's probabilities, strategy terms and model codes (scalars).
   ``start``: optional (pose (n, 3), Controller) replacing the random placement and the all-
@@ -288,33 +255,8 @@ def rollout(mjx_model, seed, knobs: Knobs, w: World, n_steps: int, record: bool 
   end, trace = jax.lax.scan(scan_step, initial_carry(mjx_model, pose0, ctrl0),
                             jnp.arange(n_steps, dtype=jnp.int32))
 
-  ctrl = end.ctrl
   pose = world.pose(end.data)
-  truth = observe(pose, make_scene(pose, ctrl, w), w)
-  depth = metrics.chain_depth(ctrl, truth)
-  connected = depth > 0
-  success_step = end.success_step
-  if w.setup.has_prey:
-    reached = metrics.sees_prey(connected, truth) & (success_step < 0)
-    success_step = jnp.where(reached, n_steps, success_step)
-  success = success_step >= 0
-  robot_steps = n_steps * w.n_robots
-  outcome = Outcome(
-      n_chains=metrics.n_chains(ctrl, truth).astype(jnp.int32),
-      max_distance=metrics.farthest(connected, pose[:, :2], nest_centre),
-      chain_length=depth.max(),
-      success=success,
-      completion_time=jnp.where(success, success_step, n_steps) * p.t_control,
-      max_penetration=jnp.maximum(-end.min_gap, 0.0),
-      nan=end.nan,
-      placement_failed=placement_failed,
-      state_counts=(ctrl.state[:, None] == jnp.arange(N_STATES)[None]).sum(0).astype(jnp.int32),
-      max_distance_any=metrics.farthest(lit(ctrl), pose[:, :2], nest_centre),
-      n_lit=lit(ctrl).sum().astype(jnp.int32),
-      n_connected=connected.sum().astype(jnp.int32),
-      state_time=end.state_steps / robot_steps,
-      lit_mean=end.lit_steps / n_steps,
-      connected_mean=end.connected_steps / n_steps,
-      link_breaks=end.link_breaks,
-      transitions=end.transitions)
+  truth = observe(pose, make_scene(pose, end.ctrl, w), w)
+  outcome = metrics.outcome(end, pose, truth, n_steps, w.setup.has_prey, nest_centre,
+                            placement_failed, p.t_control)
   return outcome, trace
