@@ -174,11 +174,11 @@ def wrap_angle(angle):
   return jnp.arctan2(jnp.sin(angle), jnp.cos(angle))
 
 
-def conditions(ctrl: Controller, objects: Objects, u, knobs: Knobs, params: Params):
-  """(len(Cond),) bool for one robot: its registers (scalars), perception (n_obj,) and the
-  trial's knobs (scalars)."""
+def conditions(ctrl: Controller, objects: Objects, nb: Neighbours, u, knobs: Knobs,
+               params: Params):
+  """(len(Cond),) bool for one robot: its registers (scalars), perception (n_obj,), its
+  neighbours for its current colour and the trial's knobs (scalars)."""
   seen, colour = objects.seen, objects.colour
-  nb = neighbours(ctrl.colour, objects)
   n_members = nb.member.sum()
   any_member, any_robot = nb.member.any(), nb.robot.any()
   prev, prev_seen = nb.prev, nb.has_prev
@@ -214,7 +214,8 @@ def transition(ctrl: Controller, objects: Objects, u, knobs: Knobs, step, params
 
   Returns the new registers and the index of the table row that fired (-1: none).
   """
-  cond = conditions(ctrl, objects, u, knobs, params)
+  nb = neighbours(ctrl.colour, objects)
+  cond = conditions(ctrl, objects, nb, u, knobs, params)
   fires = jnp.asarray(TABLE_FROM)[:, mode(ctrl)] & cond[jnp.asarray(TABLE_COND)]
   row = jnp.argmax(fires)
   fired = fires.any()
@@ -223,7 +224,7 @@ def transition(ctrl: Controller, objects: Objects, u, knobs: Knobs, step, params
   target = jnp.where(target == RESTORE_TARGET, ctrl.saved, target)
   state = jnp.where(fired, target, ctrl.state)
 
-  joined_member = jnp.argmax(neighbours(ctrl.colour, objects).member)  # the one when JOIN fires
+  joined_member = jnp.argmax(nb.member)  # the one chain-member perceived when JOIN fires
   joins = effect == Effect.JOIN
   colour = jnp.where(joins, successor(objects.colour[joined_member]), ctrl.colour)
   unchains = (effect == Effect.UNCHAIN) | (effect == Effect.LOSE)

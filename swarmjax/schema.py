@@ -78,14 +78,15 @@ def names(columns) -> list:
   return [c.name for c in columns]
 
 
-def conform(frame: pd.DataFrame, columns=TRIAL) -> pd.DataFrame:
-  """``frame`` with exactly ``columns``, in their order and dtypes; a missing or extra column
-  is an error (a programming one: the code that builds the frame and the schema disagree)."""
-  want = names(columns)
+def conform(frame: pd.DataFrame) -> pd.DataFrame:
+  """``frame`` with exactly the TRIAL columns, in their order and dtypes; a missing or extra
+  column is an error (a programming one: the code that builds the frame and the schema
+  disagree)."""
+  want = names(TRIAL)
   if set(frame.columns) != set(want):
     raise ValueError(f"columns differ from the schema: missing {sorted(set(want) - set(frame))},"
                      f" extra {sorted(set(frame) - set(want))}")
-  return frame[want].astype({c.name: c.dtype for c in columns if c.dtype != "str"})
+  return frame[want].astype({c.name: c.dtype for c in TRIAL if c.dtype != "str"})
 
 
 def _dtype_is(series: pd.Series, dtype: str) -> bool:
@@ -103,7 +104,8 @@ def problems(frame: pd.DataFrame) -> list:
   diagnostics = names(DIAGNOSTICS)
   required = [c for c in TRIAL if c.name not in diagnostics or have & set(diagnostics)]
   missing = [c.name for c in required if c.name not in have]
-  extra = [name for name in frame.columns if name not in set(names(TRIAL))]
+  known = set(names(TRIAL))
+  extra = [name for name in frame.columns if name not in known]
   if missing:
     found.append(f"columns missing: {', '.join(missing)}")
   if extra:
@@ -114,6 +116,6 @@ def problems(frame: pd.DataFrame) -> list:
   return found
 
 
-def core(columns=TRIAL) -> list:
-  """The names of ``columns`` every trial table has (all but the diagnostics)."""
-  return [c.name for c in columns if c not in DIAGNOSTICS]
+def core() -> list:
+  """The names of the TRIAL columns every trial table has (all but the diagnostics)."""
+  return [c.name for c in TRIAL if c not in DIAGNOSTICS]

@@ -76,8 +76,8 @@ class Carry(NamedTuple):
 
   data: MJX data; ctrl: Controller (n,); success_step: first step a connected member saw the
   prey (-1 none); min_gap: smallest body gap so far (m); nan: a NaN appeared; connected (n,):
-  connected members at the previous step; tallies of the diagnostics (see metrics.Outcome): state_steps
-  (N_STATES,), lit_steps, connected_steps, link_breaks, transitions (len(Cond),).
+  connected members at the previous step; tallies of the diagnostics (see metrics.Outcome):
+  state_steps (N_STATES,), lit_steps, connected_steps, link_breaks, transitions (len(Cond),).
   """
 
   data: object
