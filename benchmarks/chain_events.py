@@ -1,0 +1,95 @@
+"""Where do aligning's chains go (C2-C4)? Traced trials of several strategies at one cell, the
+same seeds, every join classified by what it joined and how it ended, and every head's end by
+the condition that ended it.
+
+    python benchmarks/chain_events.py [SEEDS] [P_EXPL_CHAIN] [P_CHAIN_EXPL] [--model k=v ...]
+    # default 8 seeds at C3's corner (1.0, 0.001), 5 robots, 1,000 s, static and aligning
+
+A join is *to the nest* (a new chain), *to a tail* (a lit member with no lit member joined to
+it) or *a branch* (to a lit member that already has a lit member joined to it); each ends
+positioned (REACHED), given up (GIVE_UP) or neither by the horizon. A head is a lit member whose
+join was to the nest; its end is the row that unchains it (MERGE, LEAVE, ALONE). Prints the
+counts a trial, per strategy, and the chains at the end with their SE.
+"""
+import argparse
+import os
+import sys
+
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
+
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+import swarmjax as sj  # noqa: E402
+from swarmjax.batch import run_batch  # noqa: E402
+from swarmjax.codes import State  # noqa: E402
+from swarmjax.controller import TABLE_ROWS, Cond  # noqa: E402
+
+ROW = {row[1]: i for i, row in reversed(list(enumerate(TABLE_ROWS)))}  # first row per condition
+
+
+def classify(trace, trial: int, n: int):
+  """Counts of one traced trial: joins by target and ending, heads' ends by row."""
+  rows = trace.row[trial]  # (T, n)
+  anchor = trace.ctrl.anchor[trial]
+  state = trace.ctrl.state[trial]
+  lit = trace.ctrl.positioned[trial] & ((state == State.CHAIN_LAST) | (state == State.CHAIN_NOT_LAST))
+  counts = {}
+  add = lambda k: counts.__setitem__(k, counts.get(k, 0) + 1)  # noqa: E731
+  steps = rows.shape[0]
+  for t, i in zip(*np.nonzero(rows == ROW[Cond.JOIN])):
+    if t + 1 >= steps:
+      continue
+    a = anchor[t + 1, i]
+    if a == n:
+      kind = "nest"
+    elif (lit[t] & (anchor[t] == a)).any():
+      kind = "branch"
+    else:
+      kind = "tail"
+    later = rows[t + 1:, i]
+    ends = np.nonzero((later == ROW[Cond.REACHED]) | (later == ROW[Cond.GIVE_UP]))[0]
+    end = "open" if not len(ends) else (
+        "reached" if later[ends[0]] == ROW[Cond.REACHED] else "gave_up")
+    add(f"join_{kind}")
+    add(f"join_{kind}_{end}")
+  for cond in (Cond.MERGE, Cond.LEAVE, Cond.ALONE):
+    for t, i in zip(*np.nonzero(rows == ROW[cond])):
+      add(f"{'head' if anchor[t, i] == n else 'member'}_end_{cond.name.lower()}")
+  return counts
+
+
+def main() -> None:
+  ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+  ap.add_argument("seeds", type=int, nargs="?", default=8)
+  ap.add_argument("p_expl_chain", type=float, nargs="?", default=1.0)
+  ap.add_argument("p_chain_expl", type=float, nargs="?", default=0.001)
+  ap.add_argument("--strategies", nargs="+", default=["static", "aligning"])
+  ap.add_argument("--robots", type=int, default=5)
+  ap.add_argument("--seconds", type=float, default=1000.0)
+  ap.add_argument("--model", action="append", default=[], metavar="NAME=VALUE",
+                  help="a Model reading for every trial, e.g. head_align=never")
+  args = ap.parse_args()
+  model = sj.Model(**dict(m.split("=") for m in args.model))
+  strategy = np.repeat(args.strategies, args.seeds)
+  seed = np.tile(np.arange(args.seeds), len(args.strategies))
+  setup = sj.Setup(args.robots, args.strategies[0], None)
+  steps = int(round(args.seconds / sj.Params().t_control))
+  out, trace = run_batch(setup, seed, args.p_expl_chain, args.p_chain_expl, steps,
+                         strategies=list(strategy), model=model, record=True)
+  rows = []
+  for k, (s, sd) in enumerate(zip(strategy, seed)):
+    rows.append(dict(strategy=s, seed=sd, chains=int(out.n_chains[k]),
+                     **classify(trace, k, args.robots)))
+  f = pd.DataFrame(rows).fillna(0)
+  by = f.groupby("strategy", sort=False)
+  res = by.mean(numeric_only=True).drop(columns="seed").round(2)
+  res["chains_se"] = by["chains"].sem().round(2)
+  pd.set_option("display.width", 250)
+  print(f"P e->c {args.p_expl_chain}, P c->e {args.p_chain_expl}, {args.seeds} seeds, "
+        f"{args.robots} robots, {args.seconds:.0f} s, model {model}")
+  print(res.T.sort_index().to_string())
+
+
+if __name__ == "__main__":
+  main()
