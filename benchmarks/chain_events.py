@@ -2,7 +2,8 @@
 same seeds, every join classified by what it joined and how it ended, and every head's end by
 the condition that ended it.
 
-    python benchmarks/chain_events.py [SEEDS] [P_EXPL_CHAIN] [P_CHAIN_EXPL] [--model k=v ...]
+    python benchmarks/chain_events.py [SEEDS] [P_EXPL_CHAIN] [P_CHAIN_EXPL] [--model k=v]
+        [--param k=v] [--strategies ...]
     # default 8 seeds at C3's corner (1.0, 0.001), 5 robots, 1,000 s, static and aligning
 
 A join is *to the nest* (a new chain), *to a tail* (a lit member with no lit member joined to
@@ -22,6 +23,7 @@ import pandas as pd  # noqa: E402
 
 import swarmjax as sj  # noqa: E402
 from swarmjax.batch import run_batch  # noqa: E402
+from swarmjax.cli import parse_overrides  # noqa: E402
 from swarmjax.codes import State  # noqa: E402
 from swarmjax.controller import TABLE_ROWS, Cond  # noqa: E402
 
@@ -69,13 +71,16 @@ def main() -> None:
   ap.add_argument("--seconds", type=float, default=1000.0)
   ap.add_argument("--model", action="append", default=[], metavar="NAME=VALUE",
                   help="a Model reading for every trial, e.g. head_align=never")
+  ap.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
+                  help="a Params field for every trial, e.g. camera_distance_noise=0")
   args = ap.parse_args()
   model = sj.Model(**dict(m.split("=") for m in args.model))
+  params = sj.Params(**parse_overrides(args.param, sj.Params, "param"))
   strategy = np.repeat(args.strategies, args.seeds)
   seed = np.tile(np.arange(args.seeds), len(args.strategies))
   setup = sj.Setup(args.robots, args.strategies[0], None)
-  steps = int(round(args.seconds / sj.Params().t_control))
-  out, trace = run_batch(setup, seed, args.p_expl_chain, args.p_chain_expl, steps,
+  steps = int(round(args.seconds / params.t_control))
+  out, trace = run_batch(setup, seed, args.p_expl_chain, args.p_chain_expl, steps, params=params,
                          strategies=list(strategy), model=model, record=True)
   rows = []
   for k, (s, sd) in enumerate(zip(strategy, seed)):
@@ -87,7 +92,7 @@ def main() -> None:
   res["chains_se"] = by["chains"].sem().round(2)
   pd.set_option("display.width", 250)
   print(f"P e->c {args.p_expl_chain}, P c->e {args.p_chain_expl}, {args.seeds} seeds, "
-        f"{args.robots} robots, {args.seconds:.0f} s, model {model}")
+        f"{args.robots} robots, {args.seconds:.0f} s, model {model}, params {args.param}")
   print(res.T.sort_index().to_string())
 
 
