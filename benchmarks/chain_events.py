@@ -10,7 +10,10 @@ A join is *to the nest* (a new chain), *to a tail* (a lit member with no lit mem
 it) or *a branch* (to a lit member that already has a lit member joined to it); each ends
 positioned (REACHED), given up (GIVE_UP) or neither by the horizon. A head is a lit member whose
 join was to the nest; its end is the row that unchains it (MERGE, LEAVE, ALONE). Prints the
-counts a trial, per strategy, and the chains at the end with their SE.
+counts a trial, per strategy, and the chains at the end with their SE; then, per strategy, the
+heads (lit blue members that perceive the nest: what ``n_chains`` counts at the end) averaged over
+each tenth of the run, and the share of an explorer's orbit round the nest (radius 0.31 m) from
+which no lit member is within the camera's range (occlusion ignored).
 """
 import argparse
 import os
@@ -24,7 +27,7 @@ import pandas as pd  # noqa: E402
 import swarmjax as sj  # noqa: E402
 from swarmjax.batch import run_batch  # noqa: E402
 from swarmjax.cli import parse_overrides  # noqa: E402
-from swarmjax.codes import State  # noqa: E402
+from swarmjax.codes import Colour, State  # noqa: E402
 from swarmjax.controller import TABLE_ROWS, Cond  # noqa: E402
 
 ROW = {row[1]: i for i, row in reversed(list(enumerate(TABLE_ROWS)))}  # first row per condition
@@ -61,6 +64,25 @@ def classify(trace, trial: int, n: int):
   return counts
 
 
+def course(trace, trials, steps: int, params: sj.Params):
+  """(heads per tenth of the run (10,), free share of the orbit) over ``trials``, sampled every
+  50 steps."""
+  sample = np.arange(0, steps, 50)
+  state = trace.ctrl.state[trials][:, sample]
+  lit = trace.ctrl.positioned[trials][:, sample] & (
+      (state == State.CHAIN_LAST) | (state == State.CHAIN_NOT_LAST))
+  nest = lit.shape[-1]  # scene index of the nest: n (perception.Scene)
+  heads = (lit & (trace.ctrl.colour[trials][:, sample] == Colour.BLUE)
+           & trace.seen[trials][:, sample][..., nest]).sum(-1).mean(0)
+  angle = np.linspace(0, 2 * np.pi, 360, endpoint=False)
+  orbit = 0.31 * np.stack([np.cos(angle), np.sin(angle)], 1)  # (360, 2)
+  xy = trace.pose[trials][:, sample, :, :2]  # (trials, samples, n, 2)
+  gap = np.linalg.norm(orbit[:, None, None, None] - xy[None], axis=-1)  # (360, trials, samples, n)
+  reach = params.d_camera + params.r_sbot
+  free = (~((gap <= reach) & lit[None])).all(-1).mean()
+  return heads[: len(sample) // 10 * 10].reshape(10, -1).mean(1), free
+
+
 def main() -> None:
   ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
   ap.add_argument("seeds", type=int, nargs="?", default=8)
@@ -94,6 +116,10 @@ def main() -> None:
   print(f"P e->c {args.p_expl_chain}, P c->e {args.p_chain_expl}, {args.seeds} seeds, "
         f"{args.robots} robots, {args.seconds:.0f} s, model {model}, params {args.param}")
   print(res.T.sort_index().to_string())
+  for s in args.strategies:
+    heads, free = course(trace, np.nonzero(strategy == s)[0], steps, params)
+    print(f"{s}: heads per tenth of the run {np.round(heads, 2).tolist()}; "
+          f"orbit out of sight of every lit member {free:.3f}")
 
 
 if __name__ == "__main__":
