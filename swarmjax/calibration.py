@@ -296,8 +296,11 @@ def run_goal_cells(config: CalibrationConfig, out_dir: str, seeds: tuple,
 def goal_table(trials: pd.DataFrame) -> pd.DataFrame:
   """Per variant and goal setup: the success rate of the best of the 16 cells with its binomial
   SE (biased upwards by the choice), the best cell chosen on the even seeds and read on the odd
-  ones, and the mean over the 16 cells."""
+  ones, and the mean over the 16 cells. Rows in the order of cfg.STRATEGIES, then of the
+  variants as they first appear (the same whether the trials come from a run or from chunks)."""
   rows = []
+  order = trials.strategy.map(cfg.STRATEGIES.index)
+  trials = trials.iloc[np.argsort(order.to_numpy(), kind="stable")]
   for (variant, strategy, label), sub in trials.groupby(["variant", "strategy",
                                                          "prey_distance_cm"], sort=False):
     rates = sub.groupby(["p_expl_chain", "p_chain_expl"])["success"].agg(["mean", "size"])
@@ -308,7 +311,7 @@ def goal_table(trials: pd.DataFrame) -> pd.DataFrame:
     odd = sub[(sub.seed % 2 == 1) & (sub.p_expl_chain == chosen[0])
               & (sub.p_chain_expl == chosen[1])]["success"]
     rows.append({"variant": variant, "strategy": strategy, "prey_distance_cm": label,
-                 "best": p, "best_se": math.sqrt(p * (1 - p) / n), "best_pair": best,
+                 "best": p, "best_se": math.sqrt(p * (1 - p) / n), "best_pair": tuple(float(x) for x in best),
                  "held_out": odd.mean(), "held_out_n": len(odd), "grid_mean": sub.success.mean(),
                  "seeds": sub.seed.nunique()})
   return pd.DataFrame(rows)
@@ -542,15 +545,22 @@ def _range(strategy, ranges):
   return fn
 
 
-def _d4(c):
+def _d4(c, draws: int = 200):
+  """The largest (least negative) of the 12 rhos, and its SE from seed noise: the rho of that
+  grid recomputed on ``draws`` copies of the cell means each shifted by a normal draw of its SE
+  (a fixed generator, so the table is reproducible)."""
   rhos = []
   for s in cfg.STRATEGIES:
     for n in (5, 10):
       sub = c[(c.strategy == s) & (c.n_robots == n)]
-      rhos += [_spearman(np.log(sub.p_expl_chain), sub.distance),
-               _spearman(np.log(sub.p_chain_expl), sub.distance)]
-  worst = max(rhos)
-  return worst, float("nan"), f"Spearman rho of distance with log P: {min(rhos):.2f} to " \
+      for p in ("p_expl_chain", "p_chain_expl"):
+        rhos.append((_spearman(np.log(sub[p]), sub.distance), sub, p))
+  worst, sub, p = max(rhos, key=lambda r: r[0])
+  rng = np.random.default_rng(0)
+  noisy = sub.distance.to_numpy() + rng.normal(size=(draws, len(sub))) * sub.distance_se.to_numpy()
+  se = float(np.std([_spearman(np.log(sub[p]).to_numpy(), y) for y in noisy], ddof=1))
+  low = min(r[0] for r in rhos)
+  return worst, se, f"Spearman rho of distance with log P: {low:.2f} to " \
       f"{worst:.2f} over 3 strategies x 2 sizes x 2 probabilities", worst < 0
 
 
@@ -590,12 +600,17 @@ def _d7(c):
 
 
 def _d8(c):
-  ratios = {}
+  """The smallest of the three ratios of grid-mean distance (10 robots / 5), with its SE by the
+  delta method from the cells' SEs."""
+  ratios, ses = {}, {}
   for s in cfg.STRATEGIES:
-    a, b = (c[(c.strategy == s) & (c.n_robots == n)].distance.mean() for n in (5, 10))
-    ratios[s] = b / a
-  worst = min(ratios.values())
-  return worst, float("nan"), ", ".join(f"{s} {r:.2f}" for s, r in ratios.items()), \
+    a, b = (c[(c.strategy == s) & (c.n_robots == n)] for n in (5, 10))
+    ma, mb = a.distance.mean(), b.distance.mean()
+    se_a, se_b = (math.sqrt((x.distance_se**2).sum()) / len(x) for x in (a, b))
+    ratios[s] = mb / ma
+    ses[s] = ratios[s] * math.sqrt((se_a / ma)**2 + (se_b / mb)**2)
+  worst = min(ratios, key=ratios.get)
+  return ratios[worst], ses[worst], ", ".join(f"{s} {r:.2f}" for s, r in ratios.items()), \
       all(1.4 <= r <= 2.4 for r in ratios.values())
 
 

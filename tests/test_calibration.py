@@ -87,6 +87,17 @@ def test_distance_rising_with_p_chain_expl_breaks_d4():
   assert "D4" not in held(cells)
 
 
+def test_every_claim_has_a_standard_error_and_d8s_grows_with_the_cells():
+  table = cal.score(ideal_cells()).set_index("claim")
+  assert np.isfinite(table.se).all() and (table.se >= 0).all()
+  assert table.loc["D4", "se"] > 0 and table.loc["D8", "se"] > 0
+  noisier = ideal_cells().assign(distance_se=8.0)
+  d8 = cal.score(noisier).set_index("claim").loc["D8", "se"]
+  assert d8 == pytest.approx(2 * table.loc["D8", "se"])  # the delta method is linear in the SEs
+  exact = cal.score(ideal_cells().assign(distance_se=0.0)).set_index("claim")
+  assert exact.loc["D4", "se"] == pytest.approx(0, abs=1e-12) and exact.loc["D8", "se"] == 0
+
+
 def test_the_measure_picks_the_distance_column():
   cells = ideal_cells().assign(distance_any_lit=lambda c: c.distance * 0.4)
   assert "D1" in held(cells)
