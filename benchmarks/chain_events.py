@@ -27,18 +27,19 @@ import pandas as pd  # noqa: E402
 import swarmjax as sj  # noqa: E402
 from swarmjax.batch import run_batch  # noqa: E402
 from swarmjax.cli import parse_overrides  # noqa: E402
-from swarmjax.codes import Colour, State  # noqa: E402
+from swarmjax import controller  # noqa: E402
+from swarmjax.codes import Colour  # noqa: E402
 from swarmjax.controller import TABLE_ROWS, Cond  # noqa: E402
 
 ROW = {row[1]: i for i, row in reversed(list(enumerate(TABLE_ROWS)))}  # first row per condition
 
 
-def classify(trace, trial: int, n: int):
-  """Counts of one traced trial: joins by target and ending, heads' ends by row."""
+def classify(trace, lit, trial: int, n: int):
+  """Counts of one traced trial: joins by target and ending, heads' ends by row. ``lit``:
+  (trials, T, n) lit members over the trace."""
   rows = trace.row[trial]  # (T, n)
   anchor = trace.ctrl.anchor[trial]
-  state = trace.ctrl.state[trial]
-  lit = trace.ctrl.positioned[trial] & ((state == State.CHAIN_LAST) | (state == State.CHAIN_NOT_LAST))
+  lit = lit[trial]
   counts = {}
   add = lambda k: counts.__setitem__(k, counts.get(k, 0) + 1)  # noqa: E731
   steps = rows.shape[0]
@@ -64,13 +65,11 @@ def classify(trace, trial: int, n: int):
   return counts
 
 
-def course(trace, trials, steps: int, params: sj.Params):
+def course(trace, lit, trials, steps: int, params: sj.Params):
   """(heads per tenth of the run (10,), free share of the orbit) over ``trials``, sampled every
   50 steps."""
   sample = np.arange(0, steps, 50)
-  state = trace.ctrl.state[trials][:, sample]
-  lit = trace.ctrl.positioned[trials][:, sample] & (
-      (state == State.CHAIN_LAST) | (state == State.CHAIN_NOT_LAST))
+  lit = lit[trials][:, sample]
   nest = lit.shape[-1]  # scene index of the nest: n (perception.Scene)
   heads = (lit & (trace.ctrl.colour[trials][:, sample] == Colour.BLUE)
            & trace.seen[trials][:, sample][..., nest]).sum(-1).mean(0)
@@ -96,7 +95,7 @@ def main() -> None:
   ap.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                   help="a Params field for every trial, e.g. camera_distance_noise=0")
   args = ap.parse_args()
-  model = sj.Model(**dict(m.split("=") for m in args.model))
+  model = sj.Model(**parse_overrides(args.model, sj.Model, "model"))
   params = sj.Params(**parse_overrides(args.param, sj.Params, "param"))
   strategy = np.repeat(args.strategies, args.seeds)
   seed = np.tile(np.arange(args.seeds), len(args.strategies))
@@ -104,10 +103,11 @@ def main() -> None:
   steps = int(round(args.seconds / params.t_control))
   out, trace = run_batch(setup, seed, args.p_expl_chain, args.p_chain_expl, steps, params=params,
                          strategies=list(strategy), model=model, record=True)
+  lit = np.asarray(controller.lit(trace.ctrl))  # (trials, T, n)
   rows = []
   for k, (s, sd) in enumerate(zip(strategy, seed)):
     rows.append(dict(strategy=s, seed=sd, chains=int(out.n_chains[k]),
-                     **classify(trace, k, args.robots)))
+                     **classify(trace, lit, k, args.robots)))
   f = pd.DataFrame(rows).fillna(0)
   by = f.groupby("strategy", sort=False)
   res = by.mean(numeric_only=True).drop(columns="seed").round(2)
@@ -117,7 +117,7 @@ def main() -> None:
         f"{args.robots} robots, {args.seconds:.0f} s, model {model}, params {args.param}")
   print(res.T.sort_index().to_string())
   for s in args.strategies:
-    heads, free = course(trace, np.nonzero(strategy == s)[0], steps, params)
+    heads, free = course(trace, lit, np.nonzero(strategy == s)[0], steps, params)
     print(f"{s}: heads per tenth of the run {np.round(heads, 2).tolist()}; "
           f"orbit out of sight of every lit member {free:.3f}")
 

@@ -311,7 +311,8 @@ def goal_table(trials: pd.DataFrame) -> pd.DataFrame:
     odd = sub[(sub.seed % 2 == 1) & (sub.p_expl_chain == chosen[0])
               & (sub.p_chain_expl == chosen[1])]["success"]
     rows.append({"variant": variant, "strategy": strategy, "prey_distance_cm": label,
-                 "best": p, "best_se": math.sqrt(p * (1 - p) / n), "best_pair": tuple(float(x) for x in best),
+                 "best": p, "best_se": math.sqrt(p * (1 - p) / n),
+                 "best_pair": tuple(float(x) for x in best),
                  "held_out": odd.mean(), "held_out_n": len(odd), "grid_mean": sub.success.mean(),
                  "seeds": sub.seed.nunique()})
   return pd.DataFrame(rows)
@@ -558,7 +559,8 @@ def _d4(c, draws: int = 200):
   worst, sub, p = max(rhos, key=lambda r: r[0])
   rng = np.random.default_rng(0)
   noisy = sub.distance.to_numpy() + rng.normal(size=(draws, len(sub))) * sub.distance_se.to_numpy()
-  se = float(np.std([_spearman(np.log(sub[p]).to_numpy(), y) for y in noisy], ddof=1))
+  log_p = np.log(sub[p]).to_numpy()
+  se = float(np.std([_spearman(log_p, y) for y in noisy], ddof=1))
   low = min(r[0] for r in rhos)
   return worst, se, f"Spearman rho of distance with log P: {low:.2f} to " \
       f"{worst:.2f} over 3 strategies x 2 sizes x 2 probabilities", worst < 0
@@ -604,9 +606,8 @@ def _d8(c):
   delta method from the cells' SEs."""
   ratios, ses = {}, {}
   for s in cfg.STRATEGIES:
-    a, b = (c[(c.strategy == s) & (c.n_robots == n)] for n in (5, 10))
-    ma, mb = a.distance.mean(), b.distance.mean()
-    se_a, se_b = (math.sqrt((x.distance_se**2).sum()) / len(x) for x in (a, b))
+    ma, mb = (c[(c.strategy == s) & (c.n_robots == n)].distance.mean() for n in (5, 10))
+    se_a, se_b = (_se_of(c, (s,), n, lambda a, b: a > 0, "distance") for n in (5, 10))
     ratios[s] = mb / ma
     ses[s] = ratios[s] * math.sqrt((se_a / ma)**2 + (se_b / mb)**2)
   worst = min(ratios, key=ratios.get)
