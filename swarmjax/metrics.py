@@ -114,6 +114,7 @@ def outcome(end, pose, truth: Objects, n_steps: int, has_prey: bool, nest_centre
     success_step = jnp.where(reached, n_steps, success_step)
   success = success_step >= 0
   robot_steps = n_steps * ctrl.state.shape[0]
+  lit_members = lit(ctrl)
   return Outcome(
       n_chains=n_chains(ctrl, truth).astype(jnp.int32),
       max_distance=farthest(connected, pose[:, :2], nest_centre),
@@ -124,8 +125,8 @@ def outcome(end, pose, truth: Objects, n_steps: int, has_prey: bool, nest_centre
       nan=end.nan,
       placement_failed=placement_failed,
       state_counts=(ctrl.state[:, None] == jnp.arange(N_STATES)[None]).sum(0).astype(jnp.int32),
-      max_distance_any=farthest(lit(ctrl), pose[:, :2], nest_centre),
-      n_lit=lit(ctrl).sum().astype(jnp.int32),
+      max_distance_any=farthest(lit_members, pose[:, :2], nest_centre),
+      n_lit=lit_members.sum().astype(jnp.int32),
       n_connected=connected.sum().astype(jnp.int32),
       state_time=end.state_steps / robot_steps,
       lit_mean=end.lit_steps / n_steps,
