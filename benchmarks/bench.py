@@ -60,7 +60,7 @@ def bench_one(setup, batch, steps, params, physics, repeats):
                   "integrator": physics.integrator, "solver": physics.solver,
                   "solver_iterations": physics.solver_iterations,
                   "ls_iterations": physics.ls_iterations,
-                  "max_contacts": physics.max_contacts},
+                  "max_contacts": physics.max_contacts, "impl": physics.impl},
       "batch": batch, "steps": steps, "repeats": repeats, "run_s": run_s, "run_s_all": times,
       "compile_s": compile_s, "trials_per_s": batch / run_s,
       "robot_steps_per_s": batch * steps * setup.n_robots / run_s,
@@ -84,6 +84,8 @@ def main(argv=None):
   parser.add_argument("--ls-iterations", type=int, default=sj.Physics().ls_iterations)
   parser.add_argument("--max-contacts", type=int, default=sj.Physics().max_contacts,
                       help="contact rows per substep (Physics.max_contacts; 0: every candidate)")
+  parser.add_argument("--impl", default=sj.Physics().impl, choices=config.MJX_IMPLS,
+                      help="MJX implementation (Physics.impl; warp needs warp-lang)")
   parser.add_argument("--r-init", type=float, default=sj.Params().r_init,
                       help="placement radius (larger swarms need more room)")
   parser.add_argument("--out", default=os.path.join(os.path.dirname(__file__), "..", "results",
@@ -92,7 +94,7 @@ def main(argv=None):
   params = sj.Params(r_init=args.r_init)
   physics = sj.Physics(timestep=params.t_control / args.substeps, substeps=args.substeps,
                        solver_iterations=args.iterations, ls_iterations=args.ls_iterations,
-                       max_contacts=args.max_contacts)
+                       max_contacts=args.max_contacts, impl=args.impl)
   label = None if args.prey_cm <= 0 else (int(args.prey_cm) if args.prey_cm.is_integer()
                                           else args.prey_cm)
   os.makedirs(args.out, exist_ok=True)

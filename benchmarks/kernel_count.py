@@ -125,7 +125,7 @@ def main(argv=None):
     w, mjx_model, keys, _, _, carry, k = batch_start(setup, params, physics, args.batch)
     step = jax.vmap(lambda c, key, kn: trial.step(c, jnp.int32(0), mjx_model, key, kn, w,
                                                   False)[0])
-    substep = jax.vmap(lambda d: mjx.step(mjx_model, d))
+    substep = jax.vmap(lambda d: mjx.step(mjx_model.model, d))
     for stage, fn, fargs in (("control step", step, (carry, keys, k)),
                              ("one MJX substep", substep, (carry.data,))):
       ops, unknown = kernels(fn, *fargs)

@@ -109,7 +109,7 @@ def main(argv=None):
   stages = {
       "camera only": (jax.vmap(cam), (pose, ctrl)),
       "camera + control": (jax.vmap(ctl), (pose, ctrl, keys, k)),
-      "one MJX substep": (jax.vmap(mjx.step, in_axes=(None, 0)), (mjx_model, data)),
+      "one MJX substep": (jax.vmap(mjx.step, in_axes=(None, 0)), (mjx_model.model, data)),
       f"physics ({physics.substeps} substeps)": (jax.vmap(phys, in_axes=(None, 0, 0)),
                                                 (mjx_model, data, wheels)),
       "camera + connectivity": (jax.vmap(links), (pose, ctrl)),

@@ -177,6 +177,7 @@ V1_PARAM_VALUES = {"v_max": 0.075, "camera_colour_noise": 0.01, "camera_distance
                    "g_mp_last": 0.7}
 
 MATMUL_PRECISIONS = ("default", "high", "highest")
+MJX_IMPLS = ("jax", "warp")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -211,8 +212,14 @@ class Physics:
   # rule on the GPU and reproduces the smoke tables of k = 0 to the bit (benchmarks/NOTES.md,
   # "Count first: contact rows and kernels" and its outcome).
   max_contacts: int = 8
+  # MJX implementation: "jax" (MJX-JAX) or "warp" (MuJoCo Warp behind MJX's API; needs the
+  # warp-lang package and, on the GPU, CUDA). Under "warp" every trial gets ``max_contacts``
+  # contact slots and constraint rows (the candidate count where 0). benchmarks/NOTES.md
+  # ("MJX-Warp") has what each gives.
+  impl: str = "jax"
 
   def __post_init__(self):
+    require(self.impl in MJX_IMPLS, f"impl must be one of {MJX_IMPLS}, got {self.impl!r}")
     require(isinstance(self.max_contacts, int) and self.max_contacts >= 0,
             f"max_contacts must be an int >= 0 (0: every candidate), got {self.max_contacts}")
     require(self.timestep > 0, f"timestep must be > 0, got {self.timestep}")

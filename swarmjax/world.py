@@ -14,7 +14,9 @@ contact yields.
 """
 
 import contextlib
+import dataclasses
 import io
+from typing import Any
 
 import jax
 import jax.numpy as jnp
@@ -97,18 +99,50 @@ def build_mjcf(setup: Setup, params: Params, physics: Physics) -> str:
 </mujoco>"""
 
 
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True)
+class PhysicsModel:
+  """The physics of one setup as the jitted programs take it: ``model`` the MJX model and
+  ``rest`` its data at rest (every robot at the origin), both inputs rather than constants. The
+  rest data is allocated once here because MuJoCo Warp can allocate it only from the MuJoCo
+  model, outside any trace."""
+
+  model: Any
+  rest: Any
+
+
 def build_model(setup: Setup, params: Params, physics: Physics):
-  """The MuJoCo model of a setup and its MJX counterpart."""
+  """The MuJoCo model of a setup and its ``PhysicsModel``. Under ``physics.impl == "warp"`` a trial
+  has ``physics.max_contacts`` contact slots and constraint rows (every candidate pair where 0;
+  condim 1 gives one row a contact)."""
   physics.check(params)
   model = mujoco.MjModel.from_xml_string(build_mjcf(setup, params, physics))
   # A local device: under jax.distributed, jax.devices()[0] may belong to another process.
-  return model, mjx.put_model(model, device=jax.local_devices()[0])
+  device = jax.local_devices()[0]
+  mjx_model = mjx.put_model(model, device=device, impl=physics.impl)
+  sizes = {}
+  if physics.impl == "warp":  # MuJoCo Warp prints when the single Newton iteration is used up
+    mjx_model = mjx_model.replace(opt=mjx_model.opt.replace(
+        _impl=mjx_model.opt._impl.replace(warn_overflow=0)))
+    slots = physics.max_contacts or len(contact_pairs(mjx_model))
+    sizes = dict(naconmax=slots, njmax=slots)
+  rest = mjx.make_data(model, device=device, impl=physics.impl, **sizes)
+  return model, PhysicsModel(model=mjx_model, rest=rest)
 
 
-def initial_data(mjx_model, pose: jax.Array):
+def contact_pairs(mjx_model) -> np.ndarray:
+  """(pairs, 2) geom indices of the candidate contacts: every two collision spheres, less the
+  pairs of static (world) geoms."""
+  geoms = np.nonzero(np.asarray(mjx_model.geom_contype))[0]
+  body = np.asarray(mjx_model.geom_bodyid)
+  pairs = np.array([(a, b) for i, a in enumerate(geoms) for b in geoms[i + 1:]
+                    if body[a] or body[b]], np.int32)
+  return pairs.reshape(-1, 2)
+
+
+def initial_data(mjx_model: PhysicsModel, pose: jax.Array):
   """MJX data at rest with the robots at ``pose`` (n, 3) = (x, y, heading)."""
-  data = mjx.make_data(mjx_model)
-  return data.replace(qpos=pose.reshape(-1).astype(data.qpos.dtype))
+  return mjx_model.rest.replace(qpos=pose.reshape(-1).astype(mjx_model.rest.qpos.dtype))
 
 
 def pose(data) -> jax.Array:
@@ -128,7 +162,7 @@ def drive_command(wheels: jax.Array, params: Params) -> jax.Array:
   return jnp.stack([forward, jnp.zeros_like(forward), yaw], axis=-1).reshape(-1)
 
 
-def physics_step(mjx_model, data, wheels: jax.Array, params: Params, physics: Physics):
+def physics_step(mjx_model: PhysicsModel, data, wheels: jax.Array, params: Params, physics: Physics):
   """Advances one control step (``physics.substeps`` MJX steps) under constant wheel speeds.
 
   Returns the new data and the smallest signed distance between any two bodies seen at the
@@ -137,17 +171,25 @@ def physics_step(mjx_model, data, wheels: jax.Array, params: Params, physics: Ph
   """
   data = data.replace(ctrl=drive_command(wheels, params).astype(data.ctrl.dtype))
 
+  pairs = contact_pairs(mjx_model.model)
+
   def substep(data, _):
-    data = mjx.step(mjx_model, data)
-    return data, _min_contact_distance(data)
+    data = mjx.step(mjx_model.model, data)
+    return data, _min_gap(mjx_model.model, data, pairs)
 
   with jax.default_matmul_precision(physics.matmul_precision):
     data, gaps = jax.lax.scan(substep, data, None, length=physics.substeps)
   return data, gaps.min()
 
 
-def _min_contact_distance(data) -> jax.Array:
-  dist = data._impl.contact.dist  # (n_candidate_contacts,), sphere pairs: exact signed gap
-  if dist.shape[0] == 0:
+def _min_gap(mjx_model, data, pairs: np.ndarray) -> jax.Array:
+  """Smallest signed gap between two spheres of ``pairs`` at the positions the step's collision
+  detection saw (``geom_xpos`` is computed before integrating): what MJX's sphere contacts hold
+  as ``dist``, read the same way under either implementation."""
+  if pairs.shape[0] == 0:
     return jnp.asarray(jnp.inf, data.qpos.dtype)
-  return dist.min()
+  xy = data.geom_xpos[:, :2]
+  radius = mjx_model.geom_size[:, 0]
+  a, b = pairs[:, 0], pairs[:, 1]
+  gap = jnp.linalg.norm(xy[a] - xy[b], axis=-1) - radius[a] - radius[b]
+  return gap.min().astype(data.qpos.dtype)
