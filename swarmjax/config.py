@@ -214,12 +214,17 @@ class Physics:
   max_contacts: int = 8
   # MJX implementation: "jax" (MJX-JAX) or "warp" (MuJoCo Warp behind MJX's API; needs the
   # warp-lang package and, on the GPU, CUDA). Under "warp" every trial gets ``max_contacts``
-  # contact slots and constraint rows (the candidate count where 0). benchmarks/NOTES.md
-  # ("MJX-Warp") has what each gives.
+  # constraint rows (the candidate count where 0) and the trials of one call share a pool of
+  # ``warp_contact_pool`` contacts: contacts beyond it are dropped, which the overlap bound
+  # catches; the default covers 8 contacts a trial at a batch of 8,192. benchmarks/NOTES.md
+  # ("MJX-Warp") has what it gives.
   impl: str = "jax"
+  warp_contact_pool: int = 65_536
 
   def __post_init__(self):
     require(self.impl in MJX_IMPLS, f"impl must be one of {MJX_IMPLS}, got {self.impl!r}")
+    require(isinstance(self.warp_contact_pool, int) and self.warp_contact_pool >= 1,
+            f"warp_contact_pool must be an int >= 1, got {self.warp_contact_pool}")
     require(isinstance(self.max_contacts, int) and self.max_contacts >= 0,
             f"max_contacts must be an int >= 0 (0: every candidate), got {self.max_contacts}")
     require(self.timestep > 0, f"timestep must be > 0, got {self.timestep}")

@@ -113,8 +113,9 @@ class PhysicsModel:
 
 def build_model(setup: Setup, params: Params, physics: Physics):
   """The MuJoCo model of a setup and its ``PhysicsModel``. Under ``physics.impl == "warp"`` a trial
-  has ``physics.max_contacts`` contact slots and constraint rows (every candidate pair where 0;
-  condim 1 gives one row a contact)."""
+  has ``physics.max_contacts`` constraint rows (every candidate pair where 0; condim 1 gives one
+  row a contact), and all the trials of one call share a pool of ``physics.warp_contact_pool``
+  contacts (MuJoCo Warp sizes it once, for every world of a batch)."""
   physics.check(params)
   model = mujoco.MjModel.from_xml_string(build_mjcf(setup, params, physics))
   # A local device: under jax.distributed, jax.devices()[0] may belong to another process.
@@ -124,8 +125,8 @@ def build_model(setup: Setup, params: Params, physics: Physics):
   if physics.impl == "warp":  # MuJoCo Warp prints when the single Newton iteration is used up
     mjx_model = mjx_model.replace(opt=mjx_model.opt.replace(
         _impl=mjx_model.opt._impl.replace(warn_overflow=0)))
-    slots = physics.max_contacts or len(contact_pairs(mjx_model))
-    sizes = dict(naconmax=slots, njmax=slots)
+    rows = physics.max_contacts or len(contact_pairs(mjx_model))
+    sizes = dict(naconmax=physics.warp_contact_pool, njmax=rows)
   rest = mjx.make_data(model, device=device, impl=physics.impl, **sizes)
   return model, PhysicsModel(model=mjx_model, rest=rest)
 

@@ -108,3 +108,32 @@ def test_mjx_products_are_traced_at_the_configured_matmul_precision(precision):
 def test_unknown_matmul_precision_is_refused():
   with pytest.raises(ValueError, match="matmul_precision"):
     Physics(matmul_precision="tf32")
+
+
+def test_unknown_mjx_impl_is_refused():
+  with pytest.raises(ValueError, match="impl"):
+    Physics(impl="cpp")
+
+
+def _pushed_pairs_gap(physics, trials=4, steps=30):
+  """Smallest gap per trial of ``trials`` pairs of robots driven into each other."""
+  _, m = world.build_model(Setup(2, "static"), P, physics)
+  pose = jnp.asarray([[[0.5 + 0.3 * b, 0.0, 0.0], [0.625 + 0.3 * b, 0.0, np.pi]]
+                      for b in range(trials)], jnp.float32)
+
+  def run(p):
+    body = lambda d, _: world.physics_step(m, d, jnp.ones((2, 2)), P, physics)  # noqa: E731
+    return jax.lax.scan(body, world.initial_data(m, p), None, length=steps)[1].min()
+
+  return np.asarray(jax.jit(jax.vmap(run))(pose))
+
+
+def test_warp_matches_jax_with_a_pool_for_the_batch_and_drops_contacts_without():
+  pytest.importorskip("warp")  # the optional `warp` extra (benchmarks/fetch_warp.sh)
+  jax_gaps = _pushed_pairs_gap(Physics(max_contacts=1))
+  assert (jax_gaps > -MAX_PENETRATION).all()
+  np.testing.assert_allclose(_pushed_pairs_gap(Physics(impl="warp", max_contacts=1,
+                                                       warp_contact_pool=4)), jax_gaps,
+                             atol=1e-5)
+  starved = _pushed_pairs_gap(Physics(impl="warp", max_contacts=1, warp_contact_pool=1))
+  assert (starved < -0.05).sum() == 3  # one pool slot for four touching pairs
