@@ -25,8 +25,9 @@ from swarmjax.trial import World, rollout
 
 def compiled_batch(setup: Setup, params: Params, physics: Physics, n_steps: int,
                    record: bool = False):
-  """(mjx_model, jitted fn(mjx_model, seeds, knobs) -> (Outcome, Trace)) for a setup's scene:
-  one program serves every strategy and model reading (they come in ``knobs``).
+  """(mjx_model, jitted fn(mjx_model, seeds, knobs) -> (Outcome, Trace)) for a setup's scene,
+  ``mjx_model`` a ``world.PhysicsModel``: one program serves every strategy and model reading
+  (they come in ``knobs``).
 
   The MJX model is an argument rather than a captured constant: XLA then treats its arrays as
   inputs, which compiles and runs much faster than folding them into the program.

@@ -163,7 +163,8 @@ def drive_command(wheels: jax.Array, params: Params) -> jax.Array:
   return jnp.stack([forward, jnp.zeros_like(forward), yaw], axis=-1).reshape(-1)
 
 
-def physics_step(mjx_model: PhysicsModel, data, wheels: jax.Array, params: Params, physics: Physics):
+def physics_step(mjx_model: PhysicsModel, data, wheels: jax.Array, params: Params,
+                 physics: Physics):
   """Advances one control step (``physics.substeps`` MJX steps) under constant wheel speeds.
 
   Returns the new data and the smallest signed distance between any two bodies seen at the
