@@ -15,8 +15,10 @@ python3 -m pip download -q --no-deps --only-binary=:all: --python-version 3.12 \
  rm -rf warp/examples warp/tests warp/bin/warp-clang.so && tar cf - warp warp_lang-*.dist-info |
  xz -T0 -6 > "$tmp/warp.tar.xz")
 rm -rf .warp1 .warp2 .warp3 && mkdir -p .warp1 .warp2 .warp3
-head -c 14000000 "$tmp/warp.tar.xz" > .warp1/warp.tar.xz.1
-tail -c +14000001 "$tmp/warp.tar.xz" | head -c 53000000 > .warp2/warp.tar.xz.2
-tail -c +67000001 "$tmp/warp.tar.xz" > .warp3/warp.tar.xz.3
+piece() { dd if="$tmp/warp.tar.xz" of="$1" iflag=skip_bytes,count_bytes skip="$2" ${3:+count=$3} \
+          status=none; }
+piece .warp1/warp.tar.xz.1 0 14000000
+piece .warp2/warp.tar.xz.2 14000000 53000000
+piece .warp3/warp.tar.xz.3 67000000
 rm -rf "$tmp"
 du -sh .warp1 .warp2 .warp3
