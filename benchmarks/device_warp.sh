@@ -3,8 +3,9 @@
 # slim warp-lang package is 83 MB, a call takes 64 MiB): each call stores the pieces it carries
 # (.warp1/ .warp2/ .warp3/, from benchmarks/fetch_warp.sh) in /tmp/warp-pieces; once all three are
 # there it unpacks Warp into /tmp/warp-site and, with RUN=1, benches MJX-JAX and MJX-Warp one after
-# the other, the same batch and steps (default 8,192 x STEPS 1000), then Warp's kernels per
-# control step. Usage (on the device): RUN=1 bash benchmarks/device_warp.sh <commit> [STEPS]
+# the other, the same batch and steps (default 8,192 x STEPS 1000), then runs the equivalence rule
+# at 100 seeds x 3,000 steps (a short check, not the 500-seed rule).
+# Usage (on the device): RUN=1 bash benchmarks/device_warp.sh <commit> [STEPS]
 mkdir -p /tmp/warp-pieces
 cp -f .warp*/warp.tar.xz.* /tmp/warp-pieces/ 2>/dev/null
 ls -la /tmp/warp-pieces
