@@ -268,20 +268,20 @@ def _interruptible(deadline: Deadline):
 
 def _chunk_plan(chunk_dir: str, size: int) -> int:
   """The chunk size of a setup, fixed by whichever process (or run) starts the setup first, so
-  that resumed runs and other processes cut the trials the same way."""
+  that resumed runs and other processes cut the trials the same way. The plan is written beside
+  its path and hard-linked into place, so another process (here, or merging the chunks) sees it
+  whole or not at all."""
   path = os.path.join(chunk_dir, "plan.json")
-  try:
-    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL)
-  except FileExistsError:
-    for _ in range(100):  # another process may be writing it this instant
-      with open(path) as f:
-        text = f.read()
-      if text:
-        return int(json.loads(text)["chunk"])
-      time.sleep(0.05)
-    raise RuntimeError(f"{path} stays empty")
-  with os.fdopen(fd, "w") as f:
+  tmp = f"{path}.tmp-{os.getpid()}"
+  with open(tmp, "w") as f:
     json.dump({"chunk": size}, f)
+  try:
+    os.link(tmp, path)  # fails if the plan exists: the first process's plan stands
+  except FileExistsError:
+    with open(path) as f:
+      return int(json.load(f)["chunk"])
+  finally:
+    os.remove(tmp)
   return size
 
 
