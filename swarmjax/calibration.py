@@ -63,17 +63,20 @@ def one_at_a_time(base: Variant) -> list:
 
 
 def varied(base: Variant, changes) -> list:
-  """``base`` changed one thing at a time, one variant per (name, value) of ``changes``, in order:
-  a model reading (a ``Model`` field) or a parameter (a ``Params`` field), named ``name=value``.
-  The same name may come twice with two values (two readings of one option)."""
+  """``base`` changed one thing at a time, one variant per entry of ``changes``, in order: an
+  entry is a (name, value) pair, or a tuple of them for one variant that changes them together
+  (a reading and the parameter it implies, say), each name a model reading (a ``Model`` field)
+  or a parameter (a ``Params`` field). A variant is named ``name=value`` (joined by ``+``). The
+  same name may come twice with two values (two readings of one option)."""
   out = []
-  for name, value in changes:
-    if name in cfg.CHOICES:
-      out.append(dataclasses.replace(base, name=f"{name}={value}",
-                                     model=dataclasses.replace(base.model, **{name: value})))
-    else:
-      merged = tuple(sorted({**dict(base.params), name: value}.items()))
-      out.append(dataclasses.replace(base, name=f"{name}={value:g}", params=merged))
+  for change in changes:
+    pairs = (change,) if isinstance(change[0], str) else tuple(change)
+    model = {k: v for k, v in pairs if k in cfg.CHOICES}
+    params = {k: v for k, v in pairs if k not in cfg.CHOICES}
+    name = "+".join(f"{k}={v}" if k in cfg.CHOICES else f"{k}={v:g}" for k, v in pairs)
+    out.append(dataclasses.replace(
+        base, name=name, model=dataclasses.replace(base.model, **model),
+        params=tuple(sorted({**dict(base.params), **params}.items()))))
   return out
 
 

@@ -5,6 +5,7 @@ import argparse
 import dataclasses
 import json
 import os
+import re
 import sys
 
 from swarmjax import __version__ as VERSION
@@ -174,9 +175,14 @@ def build_parser() -> argparse.ArgumentParser:
                    help="defaults: the current model; compare: the first grid's model (v1) and "
                    "the current one; sensitivity: v1 and every option changed one at a time; "
                    "sensitivity-defaults: the same around the current model")
-  cal.add_argument("--vary", action="append", metavar="NAME=VALUE",
-                   help="add, beside the set, its first variant with this one reading (--model "
-                   "names) or parameter (--param names) changed (repeatable)")
+  cal.add_argument("--vary", action="append", metavar="NAME=VALUE[+NAME=VALUE...]",
+                   help="add, beside the set, its first variant with this reading (--model "
+                   "names) or parameter (--param names) changed; several joined by + make one "
+                   "variant that changes them together (repeatable: one variant each)")
+  cal.add_argument("--physics", action="append", metavar="NAME=VALUE",
+                   help="a physics setting for every variant of the run (repeatable); "
+                   "defaults: " + ", ".join(f"{f.name}={getattr(cfg.Physics(), f.name)}"
+                                            for f in dataclasses.fields(cfg.Physics)))
   cal.add_argument("--seeds", type=parse_seeds, default="0-19", help="seeds per cell")
   cal.add_argument("--steps", type=int, default=10_000, help="control steps per trial")
   cal.add_argument("--robots", type=parse_list(int, "--robots"), default="5,10",
@@ -335,6 +341,16 @@ def calibrate(args):
   import jax
 
   from swarmjax import calibration as cal
+  changes = []  # one variant per --vary, in the order given: an option may come twice
+  for spec in args.vary or ():
+    pairs = []
+    for pair in re.split(r"\+(?=[A-Za-z_]\w*=)", spec):
+      fields = cfg.Model if pair.partition("=")[0] in cfg.CHOICES else cfg.Params
+      pairs += parse_overrides([pair], fields, "vary").items()
+    changes.append(tuple(pairs))
+  variants = cal.VARIANT_SETS[args.variants]()
+  variants += cal.varied(variants[0], changes)
+  physics = cfg.Physics(**parse_overrides(args.physics, cfg.Physics, "physics"))
   out = args.out or os.path.join("results", "calibration", args.variants)
   require_writable_folder(out, "--out")
   if args.score_only:
@@ -356,15 +372,9 @@ def calibrate(args):
     print(f"scored {done['variant'].nunique()} variants from chunks"
           + (f"; not scored (a robot count missing): {', '.join(left)}" if left else ""))
     return scores
-  variants = cal.VARIANT_SETS[args.variants]()
-  changes = []  # (name, value) in the order given: one option may come with two values
-  for pair in args.vary or ():
-    fields = cfg.Model if pair.partition("=")[0] in cfg.CHOICES else cfg.Params
-    changes += parse_overrides([pair], fields, "vary").items()
-  variants += cal.varied(variants[0], changes)
   config = cal.CalibrationConfig(variants=tuple(variants),
                                  robots=args.robots, grid=args.grid, seeds=args.seeds,
-                                 steps=args.steps)
+                                 steps=args.steps, physics=physics)
   if args.b1_seeds < 2:
     raise ValueError("--b1-seeds must be >= 2")
   if args.goal_seeds < 0:

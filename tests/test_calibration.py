@@ -125,6 +125,15 @@ def test_vary_changes_one_thing_of_the_base_each():
   assert variants[2].model.leave_rule == "nothing_else"
 
 
+def test_vary_can_change_several_things_in_one_variant():
+  base = cal.defaults_variant()
+  both, alone = cal.varied(base, [(("v_max", 0.15), ("g_mp_last", 0.175)), ("v_max", 0.15)])
+  assert both.name == "v_max=0.15+g_mp_last=0.175" and both.model == base.model
+  p = both.apply(cal.Params())
+  assert (p.v_max, p.g_mp_last) == (0.15, 0.175)
+  assert alone.apply(cal.Params()).g_mp_last == cal.Params().g_mp_last
+
+
 def test_variant_sets_cover_every_reading_one_at_a_time():
   variants = cal.VARIANT_SETS["sensitivity"]()
   assert variants[0].name == "v1"

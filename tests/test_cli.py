@@ -70,3 +70,14 @@ def test_messages_name_the_kind_of_value_and_count_in_words(capsys):
   assert "'lots' is not an integer" in capsys.readouterr().err
   from swarmjax.config import count
   assert (count(1, "setup"), count(24, "setup")) == ("1 setup", "24 setups")
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--vary", "v_max=0.15+g_mp_last=fast"], "'fast' is not a number"),
+    (["--vary", "v_max=0.15+no_such=1"], "expected NAME=VALUE"),
+    (["--physics", "substeps=many"], "'many' is not an integer")])
+def test_calibrate_refuses_a_bad_variant_or_physics_setting_before_any_compute(
+    argv, message, tmp_path, capsys):
+  assert cli.main(["calibrate", *argv, "--out", str(tmp_path / "out")]) == 2
+  assert message in capsys.readouterr().err
+  assert not (tmp_path / "out").exists()
