@@ -7,7 +7,8 @@
 #
 # Usage (on the device): bash benchmarks/device_calibrate.sh WAIT COMMIT "SET:SEEDS ..." [EXTRA]
 #   e.g. bash benchmarks/device_calibrate.sh 560 abc1234 "sensitivity:0-9 compare:0-19"
-# Jobs with arguments of their own are separated by ";" (each "SET:SEEDS ARGS...", EXTRA added):
+# Jobs with arguments of their own are separated by ";" (each "SET:SEEDS ARGS...", EXTRA added;
+# one such job alone needs no ";"):
 #   bash benchmarks/device_calibrate.sh 560 abc1234 "defaults:0-19 --out A; defaults:0-19 --out B"
 # Here, after each call: rm -rf results/calibration && tar xzf <files_at>/calibration.tgz
 WAIT=${1:-540}
@@ -25,10 +26,13 @@ else
   mkdir -p "$LIVE/results"
   [ -d "$LIVE/results/calibration" ] || [ ! -d results/calibration ] || cp -r results/calibration "$LIVE/results/"
   rm -f "$LIVE/rc"
+  # A job with arguments of its own ends at ";" (also when it is the only one): the words of a
+  # list without ";" are jobs only while none of them is an option.
+  case $JOBS in *";"*|-*|*" -"*) JOBS="$JOBS;" ;; esac
   # shellcheck disable=SC2016  # expanded by the inner shell
   (cd "$LIVE" && setsid bash -c 'case $JOBS in *";"*) IFS=";" ;; esac
      for job in $JOBS; do
-       IFS=" "; set -- $job; spec=$1; shift
+       IFS=" "; set -- $job; [ $# -gt 0 ] || continue; spec=$1; shift
        python3 -m swarmjax calibrate --variants "${spec%%:*}" --seeds "${spec#*:}" "$@" $EXTRA \
          || exit $?
      done >>job.log 2>&1 </dev/null; echo $? >rc' &)
