@@ -40,7 +40,7 @@ else
 fi
 
 start=$(date +%s)
-sleep 20
+for _ in $(seq 20); do [ -f "$LIVE/rc" ] && break; sleep 1; done  # let the job start (or end)
 while running && [ $(($(date +%s) - start)) -lt "$WAIT" ]; do sleep 5; done
 running && echo "still running after ${WAIT} s" || echo "calibration ended (rc $(cat "$LIVE/rc" 2>/dev/null))"
 tar czf "$OUT/calibration.tgz" --ignore-failed-read --warning=no-file-removed \

@@ -3,6 +3,7 @@ perturbation breaks the claim it aims at), and the runner's resume and refusal."
 
 import math
 import os
+import subprocess
 
 import numpy as np
 import pandas as pd
@@ -205,3 +206,28 @@ def test_a_goal_folder_is_claimed_by_its_record_and_its_table_reads_the_horizon_
   text = cal.write_goal_outputs(str(tmp_path), trials)
   assert "1,000 s" in text and "on 1 x test card" in text
   assert text == open(tmp_path / "goal.md").read()
+
+
+@pytest.mark.parametrize("jobs, expected", [
+    ("defaults:0-19 --physics substeps=3 --out A",
+     ["--variants defaults --seeds 0-19 --physics substeps=3 --out A --chunk 60"]),
+    ("sensitivity:0-9 compare:0-19",
+     ["--variants sensitivity --seeds 0-9 --chunk 60", "--variants compare --seeds 0-19 --chunk 60"]),
+    ("defaults:0-19 --vary v_max=0.15 --out A; defaults:0-3 --out B",
+     ["--variants defaults --seeds 0-19 --vary v_max=0.15 --out A --chunk 60",
+      "--variants defaults --seeds 0-3 --out B --chunk 60"])])
+def test_the_device_script_runs_each_calibration_job_with_its_own_arguments(jobs, expected,
+                                                                           tmp_path):
+  bin_dir = tmp_path / "bin"
+  bin_dir.mkdir()
+  (bin_dir / "python3").write_text('#!/bin/sh\nshift 3\necho "$@"\n')  # drops "-m swarmjax calibrate"
+  (bin_dir / "python3").chmod(0o755)
+  live, out = tmp_path / "live", tmp_path / "out"
+  out.mkdir()
+  script = os.path.join(os.path.dirname(__file__), "..", "benchmarks", "device_calibrate.sh")
+  env = {**os.environ, "PATH": f"{bin_dir}:{os.environ['PATH']}", "SWARMJAX_SKIP_SETUP": "1",
+         "SWARMJAX_LIVE": str(live), "OUT": str(out)}
+  run = subprocess.run(["bash", script, "30", "abc", jobs, "--chunk 60"], cwd=tmp_path, env=env,
+                       capture_output=True, text=True, timeout=60)
+  assert "calibration ended (rc 0)" in run.stdout, run.stdout + run.stderr
+  assert (live / "job.log").read_text().splitlines() == expected
