@@ -761,6 +761,14 @@ def write_outputs(out_dir: str, cells: pd.DataFrame, measure: str, measured: dic
   return scores
 
 
+def cell_text(value: float) -> str:
+  """A claim's value as the score figure prints it: three significant digits (so that 1.39
+  against D8's floor of 1.4 does not read as 1.4), whole numbers from 100 up, '-' if untested."""
+  if not np.isfinite(value):
+    return "-"
+  return f"{value:.0f}" if abs(value) >= 100 else f"{value:.3g}"
+
+
 def score_figure(scores: pd.DataFrame, path: str) -> None:
   """Claims (columns) x variants (rows): green where a claim holds, with the measured value."""
   import matplotlib
@@ -777,7 +785,7 @@ def score_figure(scores: pd.DataFrame, path: str) -> None:
   for i, v in enumerate(variants):
     for j, c in enumerate(claims):
       value = scores[(scores.variant == v) & (scores.claim == c)].value.iloc[0]
-      ax.text(j, i, f"{value:.2g}", ha="center", va="center", fontsize=7)
+      ax.text(j, i, cell_text(value), ha="center", va="center", fontsize=7)
   ax.set_xticks(range(len(claims)), claims)
   ax.set_yticks(range(len(variants)),
                 [f"{v} ({int(h.sum())}/{len(claims)})" for v, h in zip(variants, held)])

@@ -231,3 +231,9 @@ def test_the_device_script_runs_each_calibration_job_with_its_own_arguments(jobs
                        capture_output=True, text=True, timeout=60)
   assert "calibration ended (rc 0)" in run.stdout, run.stdout + run.stderr
   assert (live / "job.log").read_text().splitlines() == expected
+
+
+def test_the_score_figure_prints_values_that_tell_a_claim_that_fails_from_one_that_holds():
+  assert (cal.cell_text(1.389366), cal.cell_text(1.441197)) == ("1.39", "1.44")
+  assert (cal.cell_text(162.0172), cal.cell_text(-0.0111), cal.cell_text(float("nan"))) == \
+      ("162", "-0.0111", "-")
