@@ -80,6 +80,15 @@ def parse_overrides(pairs, cls, what):
   return out
 
 
+def physics_overrides(pairs, params) -> cfg.Physics:
+  """--physics pairs -> Physics; ``substeps=S`` alone also sets the timestep to t_control / S,
+  so that the substeps still fill one control step."""
+  values = parse_overrides(pairs, cfg.Physics, "physics")
+  if "substeps" in values and "timestep" not in values and values["substeps"] >= 1:
+    values["timestep"] = params.t_control / values["substeps"]
+  return cfg.Physics(**values)
+
+
 def defaults_epilog() -> str:
   params = ", ".join(f"{f.name}={getattr(cfg.Params(), f.name)}"
                      for f in dataclasses.fields(cfg.Params))
@@ -138,7 +147,8 @@ def build_parser() -> argparse.ArgumentParser:
   sweep.add_argument("--param", action="append", metavar="NAME=VALUE",
                      help="override a model parameter (repeatable; list below)")
   sweep.add_argument("--physics", action="append", metavar="NAME=VALUE",
-                     help="override a physics setting (repeatable; list below)")
+                     help="override a physics setting (repeatable; list below; substeps=S "
+                     "alone sets the timestep to t_control / S)")
   sweep.add_argument("--model", action="append", metavar="NAME=VALUE",
                      help="choose a model reading (repeatable; list below)")
   sweep.add_argument("--time-limit", type=float, metavar="SECONDS",
@@ -180,7 +190,8 @@ def build_parser() -> argparse.ArgumentParser:
                    "names) or parameter (--param names) changed; several joined by + make one "
                    "variant that changes them together (repeatable: one variant each)")
   cal.add_argument("--physics", action="append", metavar="NAME=VALUE",
-                   help="a physics setting for every variant of the run (repeatable); "
+                   help="a physics setting for every variant of the run (repeatable; "
+                   "substeps=S alone sets the timestep to t_control / S); "
                    "defaults: " + ", ".join(f"{f.name}={getattr(cfg.Physics(), f.name)}"
                                             for f in dataclasses.fields(cfg.Physics)))
   cal.add_argument("--seeds", type=parse_seeds, default="0-19", help="seeds per cell")
@@ -240,7 +251,7 @@ def sweep_config(args):
     if getattr(args, option) is not None:
       values[field] = getattr(args, option)
   params = cfg.Params(**parse_overrides(args.param, cfg.Params, "param"))
-  physics = cfg.Physics(**parse_overrides(args.physics, cfg.Physics, "physics"))
+  physics = physics_overrides(args.physics, params)
   model = cfg.Model(**parse_overrides(args.model, cfg.Model, "model"))
   return SweepConfig(params=params, physics=physics, model=model, **values)
 
@@ -350,7 +361,7 @@ def calibrate(args):
     changes.append(tuple(pairs))
   variants = cal.VARIANT_SETS[args.variants]()
   variants += cal.varied(variants[0], changes)
-  physics = cfg.Physics(**parse_overrides(args.physics, cfg.Physics, "physics"))
+  physics = physics_overrides(args.physics, cfg.Params())
   out = args.out or os.path.join("results", "calibration", args.variants)
   require_writable_folder(out, "--out")
   if args.score_only:

@@ -81,3 +81,12 @@ def test_calibrate_refuses_a_bad_variant_or_physics_setting_before_any_compute(
   assert cli.main(["calibrate", *argv, "--out", str(tmp_path / "out")]) == 2
   assert message in capsys.readouterr().err
   assert not (tmp_path / "out").exists()
+
+
+def test_substeps_alone_set_the_timestep_that_fills_a_control_step():
+  from swarmjax.config import Params, Physics
+  physics = cli.physics_overrides(["substeps=3"], Params())
+  assert physics.substeps == 3 and abs(physics.timestep * 3 - Params().t_control) < 1e-12
+  physics.check(Params())
+  assert cli.physics_overrides(["substeps=4", "timestep=0.025"], Params()).timestep == 0.025
+  assert cli.physics_overrides([], Params()) == Physics()
