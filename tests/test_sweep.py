@@ -222,7 +222,7 @@ BAD = [
     (["--seeds", "0,0"], "repeat"),
     (["--param", "d_chain=-1"], "d_chain"),
     (["--param", "gravity=1"], "NAME=VALUE"),
-    (["--physics", "substeps=4"], "t_control"),
+    (["--physics", "substeps=4", "--physics", "timestep=0.02"], "t_control"),
     (["--chunk", "0"], "chunk"),
     (["--time-limit", "-1"], "time limit"),
     (["--num-processes", "2"], "need --coordinator"),
