@@ -26,7 +26,7 @@ import jax.numpy as jnp  # noqa: E402
 import swarmjax as sj  # noqa: E402
 from benchmarks.stages import batch_start  # noqa: E402
 from swarmjax import trial  # noqa: E402
-from swarmjax.cli import parse_overrides  # noqa: E402
+from swarmjax.cli import physics_overrides  # noqa: E402
 from swarmjax.world import mjx  # noqa: E402
 
 NOT_KERNELS = {"parameter", "constant", "tuple", "get-tuple-element", "bitcast", "after-all",
@@ -118,8 +118,7 @@ def main(argv=None):
   setup = sj.Setup(args.robots, "moving", params.prey_distance_for_label(270))
   variants = {"defaults": sj.Physics()}
   if args.physics:
-    variants[" ".join(args.physics)] = sj.Physics(**parse_overrides(args.physics, sj.Physics,
-                                                                   "physics"))
+    variants[" ".join(args.physics)] = physics_overrides(args.physics, params)
   report = {"device": jax.devices()[0].device_kind, "batch": args.batch, "robots": args.robots}
   for label, physics in variants.items():
     w, mjx_model, keys, _, _, carry, k = batch_start(setup, params, physics, args.batch)
