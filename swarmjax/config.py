@@ -200,6 +200,11 @@ class Physics:
   ls_iterations: int = 1
   contact_solref: tuple = (0.02, 1.0)
   contact_solimp: tuple = (0.95, 0.99, 0.001, 0.5, 2.0)
+  # Contact margin (m): two bodies start pushing apart once their gap falls below it, so an
+  # impact that the softened contacts of a long timestep cannot stop in time (MuJoCo keeps a
+  # contact's time constant at least two timesteps) ends shallower. 0 is MuJoCo's default.
+  # Each geom carries half of it: MuJoCo C and MJX both add a pair's two geom margins.
+  contact_margin: float = 0.0
   # JAX matmul precision of MJX's products (mass matrix, contact Jacobians, the Newton Hessian):
   # "default" lets H100/H200 use TF32 (10-bit mantissa), "highest" is float32 throughout; the
   # same on CPU. benchmarks/NOTES.md ("TF32") has what each gives on the GPU.
@@ -228,6 +233,8 @@ class Physics:
     require(isinstance(self.max_contacts, int) and self.max_contacts >= 0,
             f"max_contacts must be an int >= 0 (0: every candidate), got {self.max_contacts}")
     require(self.timestep > 0, f"timestep must be > 0, got {self.timestep}")
+    require(0 <= self.contact_margin < 0.05,
+            f"contact_margin must lie in [0, 0.05) m, got {self.contact_margin}")
     require(isinstance(self.substeps, int) and self.substeps >= 1,
              f"substeps must be an int >= 1, got {self.substeps}")
     for name in ("kv_forward", "kv_lateral", "kv_yaw", "force_forward", "force_lateral",

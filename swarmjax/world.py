@@ -90,7 +90,8 @@ def build_mjcf(setup: Setup, params: Params, physics: Physics) -> str:
          mass matrix every step) would change nothing: skip it. -->
     <flag eulerdamp="disable"/>
   </option>
-  <default><geom condim="1" solref="{solref}" solimp="{solimp}"/></default>
+  <default><geom condim="1" solref="{solref}" solimp="{solimp}"
+    margin="{physics.contact_margin / 2}"/></default>
   <worldbody>
     {''.join(static)}{''.join(bodies)}
   </worldbody>
