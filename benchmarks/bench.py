@@ -60,7 +60,8 @@ def bench_one(setup, batch, steps, params, physics, repeats):
                   "integrator": physics.integrator, "solver": physics.solver,
                   "solver_iterations": physics.solver_iterations,
                   "ls_iterations": physics.ls_iterations,
-                  "max_contacts": physics.max_contacts, "impl": physics.impl},
+                  "max_contacts": physics.max_contacts, "impl": physics.impl,
+                  "contact_margin": physics.contact_margin},
       "batch": batch, "steps": steps, "repeats": repeats, "run_s": run_s, "run_s_all": times,
       "compile_s": compile_s, "trials_per_s": batch / run_s,
       "robot_steps_per_s": batch * steps * setup.n_robots / run_s,
@@ -84,6 +85,8 @@ def main(argv=None):
   parser.add_argument("--ls-iterations", type=int, default=sj.Physics().ls_iterations)
   parser.add_argument("--max-contacts", type=int, default=sj.Physics().max_contacts,
                       help="contact rows per substep (Physics.max_contacts; 0: every candidate)")
+  parser.add_argument("--contact-margin", type=float, default=sj.Physics().contact_margin,
+                      help="m; contacts act from this gap on (Physics.contact_margin)")
   parser.add_argument("--impl", default=sj.Physics().impl, choices=config.MJX_IMPLS,
                       help="MJX implementation (Physics.impl; warp needs warp-lang)")
   parser.add_argument("--r-init", type=float, default=sj.Params().r_init,
@@ -94,7 +97,8 @@ def main(argv=None):
   params = sj.Params(r_init=args.r_init)
   physics = sj.Physics(timestep=params.t_control / args.substeps, substeps=args.substeps,
                        solver_iterations=args.iterations, ls_iterations=args.ls_iterations,
-                       max_contacts=args.max_contacts, impl=args.impl)
+                       max_contacts=args.max_contacts, impl=args.impl,
+                       contact_margin=args.contact_margin)
   label = None if args.prey_cm <= 0 else (int(args.prey_cm) if args.prey_cm.is_integer()
                                           else args.prey_cm)
   os.makedirs(args.out, exist_ok=True)
@@ -107,7 +111,8 @@ def main(argv=None):
       stamp = datetime.datetime.now().strftime("%Y%m%dT%H%M%S")
       name = (f"{stamp}-{result['platform']}-n{n}-{args.strategy}-b{batch}-s{args.steps}"
               f"-sub{args.substeps}-it{args.iterations}"
-              + (f"-k{args.max_contacts}" if args.max_contacts else "") + ".json")
+              + (f"-k{args.max_contacts}" if args.max_contacts else "")
+              + (f"-m{args.contact_margin * 1000:g}mm" if args.contact_margin else "") + ".json")
       with open(os.path.join(args.out, name), "w") as f:
         json.dump(result, f, indent=1)
       rows.append(result)

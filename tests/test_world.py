@@ -73,6 +73,29 @@ def test_keeping_the_deepest_contacts_changes_nothing_while_they_cover_every_tou
   assert np.abs(np.asarray(one.qpos) - np.asarray(every.qpos)).max() > 1e-3
 
 
+def test_a_contact_margin_starts_the_push_before_the_bodies_touch():
+  # Head-on at full speed with 3 substeps the robots close 5 mm a substep, so how deep they meet
+  # depends on where the last substep before touching falls; eight start offsets cover it. A
+  # margin of 2 mm makes the contact act from a 2 mm gap on: never deeper, and the deepest of
+  # the eight shallower by most of the margin.
+  three = dict(substeps=3, timestep=P.t_control / 3)
+  deepest = {}
+  for margin in (0.0, 0.002):
+    gaps = []
+    for offset in np.linspace(0, 0.005, 8, endpoint=False):
+      pose = [[0.3 - offset, 0.6, 0.0], [0.7, 0.6, np.pi], [0.5 + offset, 0.0, np.pi]]
+      gaps.append(drive(pose, np.ones((3, 2)), 40, Physics(**three, contact_margin=margin))[1].min())
+    deepest[margin] = np.array(gaps)
+  assert deepest[0.0].min() < -0.004  # without it, the worst phase nearly meets the bound
+  assert (deepest[0.002] >= deepest[0.0] - 1e-5).all()
+  assert deepest[0.002].min() - deepest[0.0].min() > 0.0015
+
+
+def test_contact_margin_is_refused_outside_its_range():
+  with pytest.raises(ValueError, match="contact_margin"):
+    Physics(contact_margin=-0.001)
+
+
 def test_drive_tracks_the_command_without_side_slip():
   pose = [[0.0, 2.0, 0.3], [2.0, 0.0, 1.0], [-2.0, 0.0, 2.0]]
   wheels = np.array([[1.0, 1.0], [0.0, 1.0], [-1.0, 1.0]])
