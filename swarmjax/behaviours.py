@@ -97,7 +97,8 @@ def behaviour(ctrl: Controller, objects: Objects, activation, knobs: Knobs, para
   aligns = has_next & ~(knobs.reads("head_align", "never") & (colour[prev] == Colour.NEST))
   same, has_same = closest(nb.same, objects)
   f_ad_prev = params.g_ad * adjust_distance(d[prev], alpha[prev], params.d_chain, params)
-  f_joining = f_ad_prev + f_ac
+  f_joining = f_ad_prev + f_ac + jnp.where(knobs.reads("joiner_motion", "circling"),
+                                           params.g_mp * move_perpendicular(alpha[prev]), 0.0)
   terms = knobs.terms
   sees_explorer = (objects.seen & (colour == Colour.EXPLORER)).any()
   leads = (ctrl.state == State.CHAIN_LAST) & ~sees_explorer

@@ -37,6 +37,13 @@ JOINER_GIVE_UP = (
     "crowded_or_lost",  # ...it perceives more than one chain-member, or loses its previous one
     "lost",  # ...it loses its previous member
 )
+# A joiner (CHAIN_LAST, not yet positioned) finds its place at d_chain from its previous member...
+JOINER_MOTION = (
+    "away",  # ...moving straight away from it (adjust distance to d_chain, avoid collisions)
+    "circling",  # ...with the explorer's behaviours and d_chain as their distance: adjust
+    # distance, move perpendicular (clockwise round it, gain g_mp) and avoid collisions, so it
+    # spirals out round the member it joined
+)
 # A positioned chain-member aligns (adjust angle, eq. 3.6) between its previous member and...
 ALIGN_NEXT = (
     "closest",  # ...the closest robot of the next colour (the thesis's "closest ones")
@@ -62,7 +69,7 @@ class Model:
 
   leave_rule: condition 2, one of LEAVE_RULES; joiner_give_up: one of JOINER_GIVE_UP;
   member_alone: one of MEMBER_ALONE; align_next: one of ALIGN_NEXT; head_align: one of
-  HEAD_ALIGN.
+  HEAD_ALIGN; joiner_motion: one of JOINER_MOTION.
   """
 
   leave_rule: str = "tail_no_explorer"
@@ -70,6 +77,7 @@ class Model:
   member_alone: str = "stays"
   align_next: str = "closest"
   head_align: str = "with_nest"
+  joiner_motion: str = "away"
 
   def __post_init__(self):
     for name, choices in CHOICES.items():
@@ -82,11 +90,13 @@ class Model:
   def v1(cls) -> "Model":
     """The readings the first full grid (results/sweep-v1) was made with (the project's first)."""
     return cls(leave_rule="only_previous", joiner_give_up="crowded_or_lost",
-               member_alone="stays", align_next="closest", head_align="with_nest")
+               member_alone="stays", align_next="closest", head_align="with_nest",
+               joiner_motion="away")
 
 
 CHOICES = {"leave_rule": LEAVE_RULES, "joiner_give_up": JOINER_GIVE_UP,
-           "member_alone": MEMBER_ALONE, "align_next": ALIGN_NEXT, "head_align": HEAD_ALIGN}
+           "member_alone": MEMBER_ALONE, "align_next": ALIGN_NEXT, "head_align": HEAD_ALIGN,
+           "joiner_motion": JOINER_MOTION}
 
 STRATEGIES = tuple(STRATEGY_TERMS)
 GRID_PROBABILITIES = (0.001, 0.002, 0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0)

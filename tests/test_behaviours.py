@@ -157,6 +157,20 @@ def test_joining_robot_moves_away_to_d_chain_in_every_strategy():
                                atol=1e-6)
 
 
+def test_joiner_motion_circling_adds_the_explorers_perpendicular():
+  # Under "circling" a joiner keeps the explorer's move perpendicular (clockwise round the member
+  # it joined) beside adjust distance to d_chain; under "away" it only moves out.
+  joiner = robot(CL, colour=G, positioned=False)
+  seen = objects((1, B, 0.2, 1.0))
+  away = P.g_ad * f_ad(0.2, 1.0, P.d_chain)
+  np.testing.assert_allclose(force(joiner, seen, joiner_motion="away"), away, atol=1e-6)
+  np.testing.assert_allclose(force(joiner, seen, joiner_motion="circling"),
+                             away + P.g_mp * np.array([-np.sin(1.0), np.cos(1.0)]), atol=1e-6)
+  lit = robot(CL, colour=G, positioned=True)  # a positioned member is not a joiner
+  np.testing.assert_allclose(force(lit, seen, joiner_motion="circling"), force(lit, seen),
+                             atol=1e-6)
+
+
 def test_lost_chain_eq_3_12_and_lost_robots_stand_still():
   seen = objects((1, X, 0.3, 0.5), (2, X, 0.05, -2.0))
   want = P.g_ad * (f_ad(0.3, 0.5, P.d_lost) + f_ad(0.05, -2.0, P.d_lost))

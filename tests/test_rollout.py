@@ -150,6 +150,30 @@ def test_scripted_chain_of_three_finds_the_prey_at_once():
   np.testing.assert_array_equal(trace.ctrl.state[-1], [CNL, CNL, CL])
 
 
+def test_a_circling_joiner_spirals_clockwise_round_the_member_it_joined():
+  """A lit head at d_chain from the nest and a joiner 15 cm from it, 80 degrees round from the
+  outward direction, where a clockwise explorer first loses the nest from view (noise-free)."""
+  from scenes import member, robot, swarm
+  params = sj.Params()
+  head = np.array([params.r_nest + params.d_chain + params.r_sbot, 0.0])
+  start = np.radians(80)
+  joiner = head + (params.d_expl + 2 * params.r_sbot) * np.array([np.cos(start), np.sin(start)])
+  pose = [[*head, 0.0], [*joiner, 0.0]]
+  ctrl = swarm(member(Colour.BLUE, CL), robot(CL, Colour.GREEN, positioned=False))
+  bearing, lit = {}, {}
+  for motion in ("away", "circling"):
+    _, trace = sj.run_scenario(sj.Setup(2, "static"), pose, ctrl, 100,
+                               params=params.noise_free(), model=sj.Model(joiner_motion=motion))
+    rel = trace.pose[:, 1, :2] - trace.pose[:, 0, :2]
+    bearing[motion] = np.degrees(np.arctan2(rel[:, 1], rel[:, 0]))
+    lit[motion] = trace.ctrl.positioned[:, 1]
+  # Moving straight out, the joiner keeps within about 10 degrees of where it started (it turns
+  # on its wheels first); circling, it lights up 25 degrees or more further round, clockwise.
+  assert np.abs(bearing["away"] - 80).max() < 15
+  assert lit["circling"].any()
+  assert bearing["circling"][np.argmax(lit["circling"])] < 80 - 25
+
+
 def test_outcome_frame_has_the_sweep_tables_columns():
   setup, outcome, _ = swarm_run("moving")
   frame = sj.outcome_frame(setup, *swarm_inputs(), outcome)

@@ -251,7 +251,9 @@ class ReferenceTrial:
       if previous is None:
         return np.zeros(2)
       if not robot.positioned:
-        return p.g_ad * adjust(previous, p.d_chain) + p.g_ac * avoid
+        circles = self.options.joiner_motion == "circling"
+        return (p.g_ad * adjust(previous, p.d_chain) + p.g_ac * avoid
+                + (p.g_mp * perpendicular(previous) if circles else 0.0))
       t = self.terms
       force = t["adjust"] * p.g_ad * adjust(previous, p.d_chain) + t["avoid"] * p.g_ac * avoid
       following = self.closest([o for o in seen if o.colour == NEXT[robot.colour] and (
