@@ -394,6 +394,8 @@ def recorded_scenes(out_dir: str, variants, seeds: int = 8) -> dict:
 
 # --- scoring --------------------------------------------------------------------------------
 MEASURES = {"connected": "max_distance_m", "any_lit": "max_distance_any_m"}
+# SPEC section 3: bodies never interpenetrate more than this (m); score.md flags a run beyond it.
+OVERLAP_BOUND = 0.005
 DIAGNOSTICS = ("n_lit", "n_connected", "lit_mean", "connected_mean", "link_breaks")
 
 
@@ -415,6 +417,8 @@ def cell_table(trials: pd.DataFrame) -> pd.DataFrame:
     out[f"{name}_se"] = out[f"{name}_sd"] / np.sqrt(out["n"])
   extra = [c for c in t.columns if c in DIAGNOSTICS or c.startswith("time_")]
   out = out.join(g[extra].mean())
+  if "max_penetration_m" in t.columns:
+    out["max_penetration_mm"] = g["max_penetration_m"].max() * 1000
   return out.reset_index()
 
 
@@ -738,10 +742,11 @@ def write_outputs(out_dir: str, cells: pd.DataFrame, measure: str, measured: dic
            f"{meta['seeds']} seeds per cell, {meta['steps']:,} steps, {meta['grid']} x "
            f"{meta['grid']} grid, 5 and 10 robots, 3 strategies; distance measure: `{measure}`; "
            f"ran on {meta['device']} at commit {meta['commit']}. Claims and their tests: "
-           "docs/calibration.md.", "",
+           f"docs/calibration.md. Deepest overlap: of two bodies in any trial, against the "
+           f"{OVERLAP_BOUND * 1000:g} mm bound.", "",
            f"| variant | claims held | held with the `{other}` measure | B1: s per circle "
-           "(thesis 10-15) | B2: circles in 300 s (thesis ~1) | held |",
-           "|---|---|---|---|---|---|"]
+           "(thesis 10-15) | B2: circles in 300 s (thesis ~1) | deepest overlap | held |",
+           "|---|---|---|---|---|---|---|"]
   for v in variants:
     sub = scores[scores.variant == v]
     if v in measured:
@@ -750,7 +755,8 @@ def write_outputs(out_dir: str, cells: pd.DataFrame, measure: str, measured: dic
     else:
       b1 = b2 = "not measured"
     lines.append(f"| {v} | **{int(sub.holds.sum())}** of {len(sub)} | {int(other_held[v])} | "
-                 f"{b1} | {b2} | {' '.join(c for c, h in zip(sub.claim, sub.holds) if h)} |")
+                 f"{b1} | {b2} | {overlap_text(cells[cells.variant == v])} | "
+                 f"{' '.join(c for c, h in zip(sub.claim, sub.holds) if h)} |")
   for v in variants:
     lines += ["", f"## {v}", "", "| claim | value | SE | holds | detail |", "|---|---|---|---|---|"]
     for row in scores[scores.variant == v].itertuples():
@@ -759,6 +765,15 @@ def write_outputs(out_dir: str, cells: pd.DataFrame, measure: str, measured: dic
   write_text("\n".join(lines) + "\n", os.path.join(out_dir, "score.md"))
   score_figure(scores, os.path.join(out_dir, "score.png"))
   return scores
+
+
+def overlap_text(cells: pd.DataFrame) -> str:
+  """Deepest overlap per robot count of one variant's cells, flagged beyond OVERLAP_BOUND."""
+  if "max_penetration_mm" not in cells.columns:
+    return "not recorded"
+  deepest = cells.groupby("n_robots")["max_penetration_mm"].max()
+  text = ", ".join(f"{mm:.2f} mm ({n} robots)" for n, mm in deepest.items())
+  return text + (" **beyond the bound**" if deepest.max() > OVERLAP_BOUND * 1000 else "")
 
 
 def cell_text(value: float) -> str:

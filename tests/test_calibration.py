@@ -237,3 +237,16 @@ def test_the_score_figure_prints_values_that_tell_a_claim_that_fails_from_one_th
   assert (cal.cell_text(1.389366), cal.cell_text(1.441197)) == ("1.39", "1.44")
   assert (cal.cell_text(162.0172), cal.cell_text(-0.0111), cal.cell_text(float("nan"))) == \
       ("162", "-0.0111", "-")
+
+
+def test_cells_keep_the_deepest_overlap_and_the_score_flags_one_beyond_the_bound():
+  trials = pd.DataFrame(dict(
+      variant="v", strategy="static", n_robots=[5, 5, 10, 10], p_expl_chain=0.1, p_chain_expl=0.1,
+      seed=[0, 1, 0, 1], n_chains=1, max_distance_m=1.0, max_distance_any_m=1.0,
+      max_penetration_m=[0.001, 0.002, 0.0045, 0.0061]))
+  cells = cal.cell_table(trials)
+  np.testing.assert_allclose(cells.sort_values("n_robots")["max_penetration_mm"], [2.0, 6.1])
+  assert cal.overlap_text(cells) == "2.00 mm (5 robots), 6.10 mm (10 robots) **beyond the bound**"
+  within = cells.assign(max_penetration_mm=[2.0, 4.5])
+  assert "beyond" not in cal.overlap_text(within)
+  assert cal.overlap_text(cells.drop(columns="max_penetration_mm")) == "not recorded"
