@@ -27,7 +27,6 @@ from swarmjax.cli import parse_overrides  # noqa: E402
 from swarmjax.storage import git_commit  # noqa: E402
 
 CELLS = ((0.02, 0.001), (0.1, 0.02), (0.5, 0.2))  # (P e->c, P c->e)
-MAX_OVERLAP_M = 0.005
 
 
 def cell_stats(outcome, cells, seeds):
@@ -60,7 +59,7 @@ def main(argv=None):
     out = run_batch(setup, seeds, p_ec, p_ce, args.steps, physics=physics)
     stats[name] = cell_stats(out, CELLS, args.seeds)
     health[name] = (int(np.asarray(out.nan).sum()), float(np.asarray(out.max_penetration).max()))
-  ok = all(n == 0 and pen <= MAX_OVERLAP_M for n, pen in health.values())
+  ok = all(n == 0 and pen <= sj.MAX_OVERLAP_M for n, pen in health.values())
   rows = []
   for cell, a, b in zip(CELLS, stats["default"], stats["lever"]):
     for what, i in (("success", 0), ("max distance m", 2)):

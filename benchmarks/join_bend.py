@@ -15,11 +15,10 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 import numpy as np  # noqa: E402
 
 import swarmjax as sj  # noqa: E402
+from benchmarks.chain_events import ROW  # noqa: E402
 from swarmjax.batch import run_batch  # noqa: E402
 from swarmjax.cli import parse_overrides  # noqa: E402
-from swarmjax.controller import TABLE_ROWS, Cond  # noqa: E402
-
-REACHED_ROW = next(i for i, row in enumerate(TABLE_ROWS) if row[1] == Cond.REACHED)
+from swarmjax.controller import Cond  # noqa: E402
 
 
 def bends_and_travel(trace, n: int):
@@ -28,7 +27,7 @@ def bends_and_travel(trace, n: int):
   pose, anchor, lit = trace.pose, trace.ctrl.anchor, trace.ctrl.positioned
   bends, travel = [], []
   for b in range(pose.shape[0]):
-    for t, i in zip(*np.nonzero(trace.row[b] == REACHED_ROW)):
+    for t, i in zip(*np.nonzero(trace.row[b] == ROW[Cond.REACHED])):
       a = anchor[b, t, i]
       if a < n and anchor[b, t, a] == n:  # the joiner's member was joined to the nest
         head, joiner = pose[b, t, a, :2], pose[b, t, i, :2]

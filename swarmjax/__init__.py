@@ -7,13 +7,14 @@ The names below load their modules on first use, so that ``swarmjax --help`` and
 import importlib
 
 from swarmjax import _env  # noqa: F401  (sets XLA flags before JAX starts)
-from swarmjax.config import GRID_PROBABILITIES, STRATEGIES, Model, Params, Physics, Setup
+from swarmjax.config import (GRID_PROBABILITIES, MAX_OVERLAP_M, STRATEGIES, Model, Params, Physics,
+                             Setup)
 
 __version__ = "0.1.0"
 _LAZY = {"compiled_batch": "batch", "outcome_frame": "batch", "run_batch": "batch",
          "run_scenario": "batch", "Colour": "codes", "State": "codes", "Outcome": "metrics",
          "Trace": "trial"}
-__all__ = ["GRID_PROBABILITIES", "STRATEGIES", "Model", "Params", "Physics", "Setup",
+__all__ = ["GRID_PROBABILITIES", "MAX_OVERLAP_M", "STRATEGIES", "Model", "Params", "Physics", "Setup",
            "__version__", *_LAZY]
 
 

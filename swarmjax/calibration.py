@@ -21,7 +21,7 @@ import numpy as np
 import pandas as pd
 
 from swarmjax import config as cfg
-from swarmjax.config import Model, Params, Physics, require
+from swarmjax.config import MAX_OVERLAP_M, Model, Params, Physics, require
 from swarmjax.storage import atomic_write, write_json, write_text
 
 CM = 100.0
@@ -394,8 +394,6 @@ def recorded_scenes(out_dir: str, variants, seeds: int = 8) -> dict:
 
 # --- scoring --------------------------------------------------------------------------------
 MEASURES = {"connected": "max_distance_m", "any_lit": "max_distance_any_m"}
-# SPEC section 3: bodies never interpenetrate more than this (m); score.md flags a run beyond it.
-OVERLAP_BOUND = 0.005
 DIAGNOSTICS = ("n_lit", "n_connected", "lit_mean", "connected_mean", "link_breaks")
 
 
@@ -743,7 +741,7 @@ def write_outputs(out_dir: str, cells: pd.DataFrame, measure: str, measured: dic
            f"{meta['grid']} grid, 5 and 10 robots, 3 strategies; distance measure: `{measure}`; "
            f"ran on {meta['device']} at commit {meta['commit']}. Claims and their tests: "
            f"docs/calibration.md. Deepest overlap: of two bodies in any trial, against the "
-           f"{OVERLAP_BOUND * 1000:g} mm bound.", "",
+           f"{MAX_OVERLAP_M * 1000:g} mm bound.", "",
            f"| variant | claims held | held with the `{other}` measure | B1: s per circle "
            "(thesis 10-15) | B2: circles in 300 s (thesis ~1) | deepest overlap | held |",
            "|---|---|---|---|---|---|---|"]
@@ -768,12 +766,12 @@ def write_outputs(out_dir: str, cells: pd.DataFrame, measure: str, measured: dic
 
 
 def overlap_text(cells: pd.DataFrame) -> str:
-  """Deepest overlap per robot count of one variant's cells, flagged beyond OVERLAP_BOUND."""
+  """Deepest overlap per robot count of one variant's cells, flagged beyond MAX_OVERLAP_M."""
   if "max_penetration_mm" not in cells.columns:
     return "not recorded"
   deepest = cells.groupby("n_robots")["max_penetration_mm"].max()
   text = ", ".join(f"{mm:.2f} mm ({n} robots)" for n, mm in deepest.items())
-  return text + (" **beyond the bound**" if deepest.max() > OVERLAP_BOUND * 1000 else "")
+  return text + (" **beyond the bound**" if deepest.max() > MAX_OVERLAP_M * 1000 else "")
 
 
 def cell_text(value: float) -> str:

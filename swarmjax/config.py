@@ -190,6 +190,12 @@ MATMUL_PRECISIONS = ("default", "high", "highest")
 MJX_IMPLS = ("jax", "warp")
 
 
+# SPEC section 3: bodies never interpenetrate more than this (m). The physics settings are
+# justified against it (tests/test_world.py), the equivalence rule and the calibration score
+# check it on every trial they run.
+MAX_OVERLAP_M = 0.005
+
+
 @dataclasses.dataclass(frozen=True)
 class Physics:
   """MJX integration and actuation settings: velocity servos on each robot's forward, sideways

@@ -29,8 +29,8 @@ def trial(trace, b):
 def test_no_nan_no_overlap_wheels_in_range(strategy):
   _, outcome, trace = swarm_run(strategy)
   assert not outcome.nan.any() and np.isfinite(trace.pose).all()
-  assert trace.min_gap.min() > -0.005
-  assert outcome.max_penetration.max() < 0.005
+  assert trace.min_gap.min() > -sj.MAX_OVERLAP_M
+  assert outcome.max_penetration.max() < sj.MAX_OVERLAP_M
   assert np.abs(trace.wheels).max() <= 1.0
   assert not outcome.placement_failed.any()
 

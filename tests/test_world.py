@@ -10,10 +10,9 @@ import numpy as np
 import pytest
 
 from swarmjax import world
-from swarmjax.config import Params, Physics, Setup
+from swarmjax.config import MAX_OVERLAP_M, Params, Physics, Setup
 
 P, PH = Params(), Physics()
-MAX_PENETRATION = 0.005
 
 
 @functools.lru_cache(maxsize=None)
@@ -38,11 +37,11 @@ def test_full_speed_collisions_stay_within_5mm():
   # Robots 0 and 1 head-on at full speed; robot 2 drives into the nest for 15 s.
   pose = [[0.3, 0.6, 0.0], [0.7, 0.6, np.pi], [0.5, 0.0, np.pi]]
   data, gaps = drive(pose, np.ones((3, 2)), 150)
-  assert gaps.min() > -MAX_PENETRATION
+  assert gaps.min() > -MAX_OVERLAP_M
   assert gaps[:5].min() > 0  # they started apart
   xy = np.asarray(world.pose(data))[:, :2]
-  assert np.linalg.norm(xy[0] - xy[1]) > 2 * P.r_sbot - MAX_PENETRATION
-  assert np.linalg.norm(xy[2]) > P.r_nest + P.r_sbot - MAX_PENETRATION
+  assert np.linalg.norm(xy[0] - xy[1]) > 2 * P.r_sbot - MAX_OVERLAP_M
+  assert np.linalg.norm(xy[2]) > P.r_nest + P.r_sbot - MAX_OVERLAP_M
 
 
 def test_one_solver_iteration_is_converged():
@@ -154,7 +153,7 @@ def _pushed_pairs_gap(physics, trials=4, steps=30):
 def test_warp_matches_jax_with_a_pool_for_the_batch_and_drops_contacts_without():
   pytest.importorskip("warp")  # the optional `warp` extra (benchmarks/fetch_warp.sh)
   jax_gaps = _pushed_pairs_gap(Physics(max_contacts=1))
-  assert (jax_gaps > -MAX_PENETRATION).all()
+  assert (jax_gaps > -MAX_OVERLAP_M).all()
   np.testing.assert_allclose(_pushed_pairs_gap(Physics(impl="warp", max_contacts=1,
                                                        warp_contact_pool=4)), jax_gaps,
                              atol=1e-5)
