@@ -23,18 +23,24 @@ from swarmjax.batch import run_batch  # noqa: E402
 CELLS = ((0.001, 0.001), (1.0, 1.0), (1.0, 0.001), (0.01, 0.01))
 
 
+def pair_gaps(pose, params, prey_xy):
+  """Gaps (..., pairs) of every candidate pair from poses (..., n, 3), and each pair's two
+  bodies (pairs, 2) with the nest as n and the prey as n + 1 (robot-robot pairs first)."""
+  xy = pose[..., :2]
+  n = xy.shape[-2]
+  a, b = np.triu_indices(n, 1)
+  gaps = [np.linalg.norm(xy[..., a, :] - xy[..., b, :], axis=-1) - 2 * params.r_sbot,
+          np.linalg.norm(xy, axis=-1) - params.r_nest - params.r_sbot]
+  bodies = [np.stack([a, b], -1), np.stack([np.arange(n), np.full(n, n)], -1)]
+  if not np.isnan(prey_xy).any():
+    gaps.append(np.linalg.norm(xy - prey_xy, axis=-1) - params.r_prey - params.r_sbot)
+    bodies.append(np.stack([np.arange(n), np.full(n, n + 1)], -1))
+  return np.concatenate(gaps, -1), np.concatenate(bodies)
+
+
 def touching(pose, params, prey_xy, within):
   """Touching pairs per step from poses (..., n, 3)."""
-  xy = pose[..., :2]
-  gap = np.linalg.norm(xy[..., :, None, :] - xy[..., None, :, :], axis=-1) - 2 * params.r_sbot
-  n = xy.shape[-2]
-  upper = np.triu(np.ones((n, n), bool), 1)
-  count = ((gap < within) & upper).sum((-1, -2))
-  count += ((np.linalg.norm(xy, axis=-1) - params.r_nest - params.r_sbot) < within).sum(-1)
-  if not np.isnan(prey_xy).any():
-    count += ((np.linalg.norm(xy - prey_xy, axis=-1) - params.r_prey - params.r_sbot)
-              < within).sum(-1)
-  return count
+  return (pair_gaps(pose, params, prey_xy)[0] < within).sum(-1)
 
 
 def main(argv=None):

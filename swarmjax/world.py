@@ -186,13 +186,17 @@ def physics_step(mjx_model: PhysicsModel, data, wheels: jax.Array, params: Param
 
 
 def _min_gap(mjx_model, data, pairs: np.ndarray) -> jax.Array:
-  """Smallest signed gap between two spheres of ``pairs`` at the positions the step's collision
-  detection saw (``geom_xpos`` is computed before integrating): what MJX's sphere contacts hold
-  as ``dist``, read the same way under either implementation."""
+  """Smallest of ``pair_gaps`` (``inf`` without pairs)."""
   if pairs.shape[0] == 0:
     return jnp.asarray(jnp.inf, data.qpos.dtype)
+  return pair_gaps(mjx_model, data, pairs).min().astype(data.qpos.dtype)
+
+
+def pair_gaps(mjx_model, data, pairs: np.ndarray) -> jax.Array:
+  """(pairs,) signed gaps between the two spheres of each of ``pairs`` at the positions the
+  step's collision detection saw (``geom_xpos`` is computed before integrating): what MJX's
+  sphere contacts hold as ``dist``, read the same way under either implementation."""
   xy = data.geom_xpos[:, :2]
   radius = mjx_model.geom_size[:, 0]
   a, b = pairs[:, 0], pairs[:, 1]
-  gap = jnp.linalg.norm(xy[a] - xy[b], axis=-1) - radius[a] - radius[b]
-  return gap.min().astype(data.qpos.dtype)
+  return jnp.linalg.norm(xy[a] - xy[b], axis=-1) - radius[a] - radius[b]

@@ -16,15 +16,15 @@ P, PH = Params(), Physics()
 
 
 @functools.lru_cache(maxsize=None)
-def stepper(physics=PH):
-  _, mjx_model = world.build_model(Setup(3, "static"), P, physics)
+def stepper(physics=PH, n_robots=3):
+  _, mjx_model = world.build_model(Setup(n_robots, "static"), P, physics)
   step = jax.jit(lambda m, d, wheels: world.physics_step(m, d, wheels, P, physics))
   return mjx_model, step
 
 
 def drive(pose, wheels, n_steps, physics=PH):
   """Holds constant wheel speeds; returns the final data and each control step's smallest gap."""
-  mjx_model, step = stepper(physics)
+  mjx_model, step = stepper(physics, len(pose))
   data = world.initial_data(mjx_model, jnp.asarray(pose, jnp.float32))
   gaps = []
   for _ in range(n_steps):
@@ -57,6 +57,23 @@ def test_one_solver_iteration_is_converged():
   assert gaps_one.min() < 0  # contacts were active
   np.testing.assert_allclose(np.asarray(one.qpos), np.asarray(four.qpos), atol=2e-4)
   np.testing.assert_allclose(gaps_one, gaps_four, atol=2e-4)
+
+
+def test_a_pileup_holds_the_bound_at_5_substeps_and_needs_two_iterations_at_3():
+  # Five robots in a line, 1 cm apart, drive at full speed into the nest: each contact is
+  # pushed by those behind it. At 5 substeps the line stays within the bound (and one Newton
+  # iteration gives what 4 + 4 give: benchmarks/scene_pileup.py); at 3 substeps one iteration
+  # lets robots meet past 5 mm, and two do not.
+  y0 = P.r_nest + P.r_sbot + 0.02
+  pose = [[0.0, y0 + i * (2 * P.r_sbot + 0.01), -np.pi / 2] for i in range(5)]
+  three = dict(substeps=3, timestep=P.t_control / 3)
+  settings = {"5, one": PH, "3, one": Physics(**three),
+              "3, two": Physics(**three, solver_iterations=2)}
+  deepest = {name: drive(pose, np.ones((5, 2)), 30, physics)[1].min()
+             for name, physics in settings.items()}
+  assert -MAX_OVERLAP_M < deepest["5, one"] < 0
+  assert deepest["3, one"] < -MAX_OVERLAP_M
+  assert deepest["3, two"] > -0.6 * MAX_OVERLAP_M
 
 
 def test_keeping_the_deepest_contacts_changes_nothing_while_they_cover_every_touch():
