@@ -24,11 +24,14 @@ from swarmjax.cli import parse_overrides  # noqa: E402
 from swarmjax.config import Params, Physics, Setup  # noqa: E402
 
 T_CONTROL = Params().t_control
-SUBSTEPS = {s: dict(substeps=s, timestep=T_CONTROL / s) for s in (3, 4)}
+SUBSTEPS = {s: dict(substeps=s, timestep=T_CONTROL / s) for s in (3, 4, 6, 7)}
 # (label, physics): each a record; add one to measure another setting.
 SETTINGS = (
     ("5 substeps (default)", Physics()),
     ("5 substeps, 4+4 iterations", Physics(solver_iterations=4, ls_iterations=4)),
+    ("5 substeps, 2 iterations", Physics(solver_iterations=2)),
+    ("6 substeps", Physics(**SUBSTEPS[6])),
+    ("7 substeps", Physics(**SUBSTEPS[7])),
     ("4 substeps", Physics(**SUBSTEPS[4])),
     ("4 substeps, margin 2 mm", Physics(**SUBSTEPS[4], contact_margin=0.002)),
     ("4 substeps, margin 2 mm, 4+4 iterations",
@@ -78,11 +81,12 @@ def main() -> None:
   ap.add_argument("--seconds", type=float, default=6.0)
   ap.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                   help="a Params override for every setting, e.g. v_max=0.15")
+  ap.add_argument("--match", default="", help="only the settings whose label contains this")
   args = ap.parse_args()
   params = Params(**parse_overrides(args.param, Params, "param"))
   print(params if args.param else "default Params")
   print(f"{'setting':44s}" + "".join(f"{f'{n} robots: mm, pair':>24s}" for n in args.robots))
-  for label, physics in SETTINGS:
+  for label, physics in (s for s in SETTINGS if args.match in s[0]):
     cells = []
     for n in args.robots:
       gaps, bodies = pileup(n, params, physics, args.seconds)
