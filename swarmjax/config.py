@@ -212,6 +212,8 @@ class Physics:
   torque_yaw: float = 0.1  # N m
   integrator: str = "Euler"  # MuJoCo integrator (see the class docstring)
   solver: str = "Newton"  # MuJoCo constraint solver: Newton or CG
+  # One Newton iteration is converged at 5 substeps and v_max 0.075, also in a pile-up; at 3
+  # substeps or twice v_max it is not (benchmarks/scene_pileup.py): use 2 there.
   solver_iterations: int = 1
   ls_iterations: int = 1
   contact_solref: tuple = (0.02, 1.0)
