@@ -33,6 +33,7 @@ SETTINGS = (
     ("6 substeps", Physics(**SUBSTEPS[6])),
     ("7 substeps", Physics(**SUBSTEPS[7])),
     ("4 substeps", Physics(**SUBSTEPS[4])),
+    ("4 substeps, 4+4 iterations", Physics(**SUBSTEPS[4], solver_iterations=4, ls_iterations=4)),
     ("4 substeps, margin 2 mm", Physics(**SUBSTEPS[4], contact_margin=0.002)),
     ("4 substeps, margin 2 mm, 4+4 iterations",
      Physics(**SUBSTEPS[4], contact_margin=0.002, solver_iterations=4, ls_iterations=4)),
