@@ -32,13 +32,17 @@ def prey_distance_m(label_cm, params):
   return None if label_cm is None else params.prey_distance_for_label(label_cm)
 
 
+def bench_cells(seeds):
+  """(P_expl->chain, P_chain->expl) of the bench's trials: trial i at grid cell i mod 100."""
+  grid = np.array(config.GRID_PROBABILITIES, np.float32)
+  return np.repeat(grid, 10)[seeds % 100], np.tile(grid, 10)[seeds % 100]
+
+
 def bench_one(setup, batch, steps, params, physics, repeats):
   """Compiles once, then times ``repeats`` runs of one batch; returns a result dict."""
   mjx_model, fn = sj.compiled_batch(setup, params, physics, steps)
   seeds = jnp.arange(batch, dtype=jnp.int32)
-  grid = np.array(config.GRID_PROBABILITIES, np.float32)
-  k = as_jax(knobs(setup.strategy, Model(), np.resize(np.repeat(grid, 10), batch),
-                   np.resize(np.tile(grid, 10), batch)))
+  k = as_jax(knobs(setup.strategy, Model(), *bench_cells(np.arange(batch))))
   t0 = time.perf_counter()
   compiled = fn.lower(mjx_model, seeds, k).compile()
   compile_s = time.perf_counter() - t0

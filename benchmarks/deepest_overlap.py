@@ -27,13 +27,8 @@ from swarmjax import config, world  # noqa: E402
 from swarmjax.batch import run_batch  # noqa: E402
 from swarmjax.cli import physics_overrides  # noqa: E402
 from swarmjax.codes import State  # noqa: E402
+from bench import bench_cells  # noqa: E402
 from contact_rows import pair_gaps  # noqa: E402
-
-
-def bench_cells(seeds):
-  """The bench's probabilities for seeds (trial i at grid cell i mod 100)."""
-  grid = np.array(config.GRID_PROBABILITIES)
-  return np.repeat(grid, 10)[seeds % 100], np.tile(grid, 10)[seeds % 100]
 
 
 def deepest_events(trace, params, prey_xy, t_control, within):

@@ -67,7 +67,8 @@ def pileup(n: int, params: Params, physics: Physics, seconds: float):
       d = mjx.step(m.model, d)
       return d, world.pair_gaps(m.model, d, pairs)
     steps = int(round(seconds / params.t_control)) * physics.substeps
-    return jax.lax.scan(substep, data, None, length=steps)[1]
+    with jax.default_matmul_precision(physics.matmul_precision):  # as world.physics_step
+      return jax.lax.scan(substep, data, None, length=steps)[1]
 
   data = world.initial_data(m, jnp.asarray(line_into_nest(n, params)))
   data = data.replace(ctrl=world.drive_command(jnp.ones((n, 2)), params).astype(data.ctrl.dtype))
