@@ -1,0 +1,232 @@
+"""Where a control step's device time goes: the rollout's kernels, timed by JAX's profiler.
+
+    python benchmarks/profile_step.py --batch 8192 --steps 20 --out results/bench/profile.json
+
+Compiles the bench's rollout (10-robot goal search, moving, prey at 270 cm, the bench's cells),
+runs it once to warm up, then once under ``jax.profiler.trace``, and reads the trace back
+(``jax.profiler.ProfileData``): every device event that names its HLO instruction is one
+kernel (on the CPU backend, one thunk). Each instruction is matched to the compiled HLO's
+text for its opcode, library target and ``op_name``, whose path of named scopes says which
+stage made it. MJX names its own stages (``forward/fwd_position``, ``solve`` ...); this script
+adds scopes for the stages inside them and for swarmjax's (``SCOPES``). Scopes are metadata
+only: the compiled arithmetic is the same (the rate printed here is that of the scoped program).
+
+Prints kernels and device time per control step, the share of the wall time the device was
+busy, the time by stage and the costliest instructions; ``--out`` writes all of it as JSON.
+"""
+
+import argparse
+import collections
+import functools
+import glob
+import json
+import os
+import re
+import sys
+import tempfile
+import time
+
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
+
+import jax  # noqa: E402
+import jax.numpy as jnp  # noqa: E402
+import numpy as np  # noqa: E402
+from mujoco.mjx._src import collision_driver, constraint, passive, smooth, solver  # noqa: E402
+
+import swarmjax as sj  # noqa: E402
+from benchmarks.bench import bench_cells  # noqa: E402
+from swarmjax import metrics, trial, world  # noqa: E402
+from swarmjax.cli import physics_overrides  # noqa: E402
+from swarmjax.config import Model  # noqa: E402
+from swarmjax.knobs import as_jax, knobs  # noqa: E402
+from swarmjax.storage import git_commit  # noqa: E402
+
+# (module, function name): functions called through their module's globals at run time, so a
+# wrapped copy put back in the module is the one the traced program calls.
+SCOPES = (
+    (trial, "make_scene"), (trial, "observe"), (trial, "control"), (metrics, "connected_members"),
+    (world, "physics_step"), (world, "_min_gap"),
+    (smooth, "kinematics"), (smooth, "com_pos"), (smooth, "crb"), (smooth, "factor_m"),
+    (smooth, "transmission"), (smooth, "com_vel"), (smooth, "rne"), (smooth, "solve_m"),
+    (passive, "passive"), (collision_driver, "collision"), (constraint, "make_constraint"),
+    (solver, "_update_constraint"), (solver, "_update_gradient"), (solver, "_linesearch"),
+)
+# MJX's own named scopes (mujoco/mjx/_src/forward.py), and this script's.
+STAGE_NAMES = ("step", "forward", "fwd_position", "fwd_velocity", "fwd_actuation",
+               "fwd_acceleration", "solve", "euler", "_advance", "_integrate_pos"
+               ) + tuple(name for _, name in SCOPES)
+CONTAINERS = {"while", "conditional", "call"}
+
+
+def add_scopes():
+  """Wraps every function of ``SCOPES`` in a ``jax.named_scope`` of its own name."""
+  for module, name in SCOPES:
+    fn = getattr(module, name)
+
+    @functools.wraps(fn)
+    def scoped(*args, _fn=fn, _name=name, **kwargs):
+      with jax.named_scope(_name):
+        return _fn(*args, **kwargs)
+
+    setattr(module, name, scoped)
+
+
+def hlo_instructions(hlo: str) -> dict:
+  """(instruction name -> (opcode, custom-call target or "", stage, computation), computation
+  -> its two commonest outer stages and their shares of its named instructions) from compiled
+  HLO text.
+
+  The stage is the path of known scopes in the instruction's ``op_name`` ("" for an instruction
+  that XLA made without one: a dot split off a fusion, a copy). The computation (a loop's body,
+  the entry) places every instruction, named or not: the substep loop's body holds the physics."""
+  table, comps, comp = {}, collections.defaultdict(collections.Counter), None
+  for line in hlo.splitlines():
+    if line and not line.startswith(" ") and line.rstrip().endswith("{"):
+      comp = line.split()[1] if line.startswith("ENTRY") else line.split()[0]
+      continue
+    head = re.match(r"^\s*(?:ROOT\s+)?%?([\w.\-]+) = (.*)$", line)
+    if not head:
+      continue
+    name, rest = head.groups()
+    if rest.startswith("("):  # a tuple type: skip to its closing parenthesis
+      depth = 0
+      for i, ch in enumerate(rest):
+        depth += (ch == "(") - (ch == ")")
+        if depth == 0:
+          rest = rest[i + 1:]
+          break
+    else:
+      rest = rest.split(" ", 1)[1] if " " in rest else ""
+    op = re.match(r"\s*([\w\-]+)\(", rest)
+    target = re.search(r'custom_call_target="([^"]*)"', rest)
+    op_name = re.search(r'op_name="([^"]*)"', rest)
+    stage = stage_of(op_name.group(1)) if op_name else ""
+    if stage:
+      comps[comp][stage.split("/")[0]] += 1
+    table[name] = (op.group(1) if op else "?", target.group(1) if target else "", stage, comp)
+  return table, {c: ", ".join(f"{stage} {100 * k / sum(n.values()):.0f}%"
+                               for stage, k in n.most_common(2)) for c, n in comps.items()}
+
+
+def stage_of(op_name: str) -> str:
+  """The path of known stage scopes in an ``op_name`` ("" when it names none)."""
+  return "/".join(part for part in op_name.split("/") if part in STAGE_NAMES)
+
+
+def device_events(trace_dir: str) -> tuple:
+  """(plane name, [(hlo_op, duration ns, start ns)]) of the trace's kernels: a GPU plane's
+  stream lines when there is one, else the host's thunks."""
+  path = sorted(glob.glob(os.path.join(trace_dir, "**", "*.xplane.pb"), recursive=True))[-1]
+  data = jax.profiler.ProfileData.from_file(path)
+  planes = list(data.planes)
+  gpu = [p for p in planes if p.name.startswith("/device:GPU")]
+  plane = gpu[0] if gpu else next(p for p in planes if p.name == "/host:CPU")
+  lines = list(plane.lines)
+  streams = [ln for ln in lines if ln.name.startswith("Stream")]
+  events = []
+  for line in streams or lines:
+    for ev in line.events:
+      stats = dict(ev.stats)
+      if "hlo_op" in stats and ev.duration_ns > 0:
+        events.append((str(stats["hlo_op"]), float(ev.duration_ns), float(ev.start_ns)))
+  return plane.name, events
+
+
+def profile(batch, steps, params, physics, top):
+  """Compiles, warms up, traces one run; returns the report dict."""
+  setup = sj.Setup(10, "moving", params.prey_distance_for_label(270))
+  mjx_model, fn = sj.compiled_batch(setup, params, physics, steps)
+  seeds = jnp.arange(batch, dtype=jnp.int32)
+  k = as_jax(knobs(setup.strategy, Model(), *bench_cells(np.arange(batch))))
+  compiled = fn.lower(mjx_model, seeds, k).compile()
+  table, comp_stage = hlo_instructions(compiled.as_text())
+  jax.block_until_ready(compiled(mjx_model, seeds, k))
+  with tempfile.TemporaryDirectory() as trace_dir:
+    with jax.profiler.trace(trace_dir):
+      t0 = time.perf_counter()
+      jax.block_until_ready(compiled(mjx_model, seeds, k))
+      wall_s = time.perf_counter() - t0
+    plane, events = device_events(trace_dir)
+  # A loop's or call's thunk on the CPU spans its body's thunks: only the leaves are kernels.
+  events = [e for e in events if table.get(e[0], ("?",))[0] not in CONTAINERS]
+  by_op = collections.defaultdict(lambda: [0, 0.0])
+  for op, ns, _ in events:
+    by_op[op][0] += 1
+    by_op[op][1] += ns
+  by_stage = collections.defaultdict(lambda: [0, 0.0])
+  by_comp = collections.defaultdict(lambda: [0, 0.0])
+  ops = []
+  for op, (n, ns) in by_op.items():
+    opcode, target, stage, comp = table.get(op, ("?", "", "", "?"))
+    stage = stage or "(no stage)"
+    comp = f"{comp_stage.get(comp) or 'no stage'} [{comp.lstrip('%')}]"
+    for group, key in ((by_stage, stage), (by_comp, comp)):
+      group[key][0] += n
+      group[key][1] += ns
+    ops.append({"hlo_op": op, "opcode": opcode, "target": target, "stage": stage,
+                "computation": comp,
+                "launches_per_step": n / steps, "us_per_step": ns / steps / 1e3})
+  busy_ns = sum(ns for _, ns, _ in events)
+  ops.sort(key=lambda o: -o["us_per_step"])
+  return {
+      "device": str(jax.devices()[0].device_kind), "platform": jax.default_backend(),
+      "jax": jax.__version__, "git_commit": git_commit(), "plane": plane,
+      "batch": batch, "steps": steps, "substeps": physics.substeps,
+      "solver_iterations": physics.solver_iterations, "max_contacts": physics.max_contacts,
+      "wall_s": wall_s, "trials_per_s": batch / wall_s,
+      "kernels_per_step": len(events) / steps,
+      "device_us_per_step": busy_ns / steps / 1e3,
+      "wall_us_per_step": wall_s / steps * 1e6,
+      "busy_share": busy_ns / (wall_s * 1e9),
+      **{name: {key: {"launches_per_step": n / steps, "us_per_step": ns / steps / 1e3,
+                      "share": ns / busy_ns}
+                for key, (n, ns) in sorted(group.items(), key=lambda kv: -kv[1][1])}
+         for name, group in (("by_stage", by_stage), ("by_computation", by_comp))},
+      "top_ops": ops[:top], "ops": len(ops),
+  }
+
+
+def print_report(r):
+  print(f"{r['device']} ({r['plane']}), batch {r['batch']}, {r['steps']} steps, "
+        f"{r['substeps']} substeps, {r['solver_iterations']} Newton iteration(s), "
+        f"max_contacts {r['max_contacts']}")
+  print(f"wall {r['wall_us_per_step']:.0f} us per control step ({r['trials_per_s']:.1f} trials/s "
+        f"at {r['steps']} steps); kernels {r['kernels_per_step']:.0f} per step, busy "
+        f"{r['device_us_per_step']:.0f} us ({100 * r['busy_share']:.0f}% of the wall time); "
+        f"per trial-step {r['device_us_per_step'] / r['batch']:.3f} us busy")
+  for group in ("by_computation", "by_stage"):
+    print(f"{group[3:]:60s} {'launches':>9s} {'us/step':>9s} {'share':>6s}")
+    for key, s in r[group].items():
+      print(f"{key[:60]:60s} {s['launches_per_step']:9.1f} {s['us_per_step']:9.1f} "
+            f"{100 * s['share']:5.1f}%")
+  print(f"{'instruction':28s} {'opcode':14s} {'target':22s} {'launches':>8s} {'us/step':>8s} stage")
+  for o in r["top_ops"]:
+    print(f"{o['hlo_op'][:28]:28s} {o['opcode'][:14]:14s} {o['target'][:22]:22s} "
+          f"{o['launches_per_step']:8.1f} {o['us_per_step']:8.1f} {o['stage'][-50:]}")
+
+
+def main(argv=None):
+  parser = argparse.ArgumentParser(description=__doc__,
+                                   formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+  parser.add_argument("--batch", type=int, default=8192)
+  parser.add_argument("--steps", type=int, default=20,
+                      help="control steps traced (the trace grows with steps x kernels)")
+  parser.add_argument("--physics", action="append", default=[], metavar="NAME=VALUE",
+                      help="Physics settings other than the defaults (repeatable)")
+  parser.add_argument("--top", type=int, default=25, help="instructions listed")
+  parser.add_argument("--out", default=None, help="write the report as JSON here")
+  args = parser.parse_args(argv)
+  params = sj.Params()
+  physics = physics_overrides(args.physics, params) if args.physics else sj.Physics()
+  add_scopes()
+  report = profile(args.batch, args.steps, params, physics, args.top)
+  print_report(report)
+  if args.out:
+    os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
+    with open(args.out, "w") as f:
+      json.dump(report, f, indent=1)
+  return report
+
+
+if __name__ == "__main__":
+  main()
