@@ -114,8 +114,11 @@ def stage_of(op_name: str) -> str:
 
 
 def device_events(trace_dir: str) -> tuple:
-  """(plane name, [(hlo_op, duration ns, start ns)]) of the trace's kernels: a GPU plane's
-  stream lines when there is one, else the host's thunks."""
+  """(plane name, [(instruction, duration ns, named by the profiler)]) of the trace's kernels:
+  a GPU plane's stream lines when there is one, else the host's thunks. A kernel that the
+  profiler does not tie to an HLO instruction (one launched inside a CUDA graph, a library's
+  own kernel) keeps its kernel name, which for XLA's fusions is the instruction's with "_"
+  for "."."""
   path = sorted(glob.glob(os.path.join(trace_dir, "**", "*.xplane.pb"), recursive=True))[-1]
   data = jax.profiler.ProfileData.from_file(path)
   planes = list(data.planes)
@@ -127,9 +130,18 @@ def device_events(trace_dir: str) -> tuple:
   for line in streams or lines:
     for ev in line.events:
       stats = dict(ev.stats)
-      if "hlo_op" in stats and ev.duration_ns > 0:
-        events.append((str(stats["hlo_op"]), float(ev.duration_ns), float(ev.start_ns)))
+      if ev.duration_ns > 0 and ("hlo_op" in stats or streams):
+        named = "hlo_op" in stats
+        events.append((str(stats["hlo_op"]) if named else ev.name, float(ev.duration_ns), named))
   return plane.name, events
+
+
+def lookup(table: dict, op: str) -> tuple:
+  """``table``'s row for an instruction or a kernel named after one ("loop_fusion_3")."""
+  if op in table:
+    return table[op]
+  dotted = re.sub(r"_(\d+)$", r".\1", op)
+  return table.get(dotted, ("?", "", "", "?"))
 
 
 def profile(batch, steps, params, physics, top):
@@ -148,7 +160,7 @@ def profile(batch, steps, params, physics, top):
       wall_s = time.perf_counter() - t0
     plane, events = device_events(trace_dir)
   # A loop's or call's thunk on the CPU spans its body's thunks: only the leaves are kernels.
-  events = [e for e in events if table.get(e[0], ("?",))[0] not in CONTAINERS]
+  events = [e for e in events if lookup(table, e[0])[0] not in CONTAINERS]
   by_op = collections.defaultdict(lambda: [0, 0.0])
   for op, ns, _ in events:
     by_op[op][0] += 1
@@ -157,7 +169,7 @@ def profile(batch, steps, params, physics, top):
   by_comp = collections.defaultdict(lambda: [0, 0.0])
   ops = []
   for op, (n, ns) in by_op.items():
-    opcode, target, stage, comp = table.get(op, ("?", "", "", "?"))
+    opcode, target, stage, comp = lookup(table, op)
     stage = stage or "(no stage)"
     comp = f"{comp_stage.get(comp) or 'no stage'} [{comp.lstrip('%')}]"
     for group, key in ((by_stage, stage), (by_comp, comp)):
@@ -175,6 +187,7 @@ def profile(batch, steps, params, physics, top):
       "solver_iterations": physics.solver_iterations, "max_contacts": physics.max_contacts,
       "wall_s": wall_s, "trials_per_s": batch / wall_s,
       "kernels_per_step": len(events) / steps,
+      "unnamed_share": sum(ns for _, ns, named in events if not named) / busy_ns,
       "device_us_per_step": busy_ns / steps / 1e3,
       "wall_us_per_step": wall_s / steps * 1e6,
       "busy_share": busy_ns / (wall_s * 1e9),
@@ -193,7 +206,9 @@ def print_report(r):
   print(f"wall {r['wall_us_per_step']:.0f} us per control step ({r['trials_per_s']:.1f} trials/s "
         f"at {r['steps']} steps); kernels {r['kernels_per_step']:.0f} per step, busy "
         f"{r['device_us_per_step']:.0f} us ({100 * r['busy_share']:.0f}% of the wall time); "
-        f"per trial-step {r['device_us_per_step'] / r['batch']:.3f} us busy")
+        f"per trial-step {r['device_us_per_step'] / r['batch']:.3f} us busy; "
+        f"{100 * r['unnamed_share']:.0f}% of it in kernels the profiler did not tie to an "
+        f"instruction")
   for group in ("by_computation", "by_stage"):
     print(f"{group[3:]:60s} {'launches':>9s} {'us/step':>9s} {'share':>6s}")
     for key, s in r[group].items():
