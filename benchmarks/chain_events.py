@@ -3,7 +3,7 @@ same seeds, every join classified by what it joined and how it ended, and every 
 the condition that ended it.
 
     python benchmarks/chain_events.py [SEEDS] [P_EXPL_CHAIN] [P_CHAIN_EXPL] [--model k=v]
-        [--param k=v] [--strategies ...]
+        [--param k=v] [--physics k=v] [--strategies ...]
     # default 8 seeds at C3's corner (1.0, 0.001), 5 robots, 1,000 s, static and aligning
 
 A join is *to the nest* (a new chain), *to a tail* (a lit member with no lit member joined to
@@ -26,7 +26,7 @@ import pandas as pd  # noqa: E402
 
 import swarmjax as sj  # noqa: E402
 from swarmjax.batch import run_batch  # noqa: E402
-from swarmjax.cli import parse_overrides  # noqa: E402
+from swarmjax.cli import parse_overrides, physics_overrides  # noqa: E402
 from swarmjax import controller  # noqa: E402
 from swarmjax.codes import Colour  # noqa: E402
 from swarmjax.controller import TABLE_ROWS, Cond  # noqa: E402
@@ -94,15 +94,18 @@ def main() -> None:
                   help="a Model reading for every trial, e.g. head_align=never")
   ap.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                   help="a Params field for every trial, e.g. camera_distance_noise=0")
+  ap.add_argument("--physics", action="append", default=[], metavar="NAME=VALUE",
+                  help="a Physics setting for every trial, e.g. solver_iterations=2")
   args = ap.parse_args()
   model = sj.Model(**parse_overrides(args.model, sj.Model, "model"))
   params = sj.Params(**parse_overrides(args.param, sj.Params, "param"))
+  physics = physics_overrides(args.physics, params)
   strategy = np.repeat(args.strategies, args.seeds)
   seed = np.tile(np.arange(args.seeds), len(args.strategies))
   setup = sj.Setup(args.robots, args.strategies[0], None)
   steps = int(round(args.seconds / params.t_control))
   out, trace = run_batch(setup, seed, args.p_expl_chain, args.p_chain_expl, steps, params=params,
-                         strategies=list(strategy), model=model, record=True)
+                         physics=physics, strategies=list(strategy), model=model, record=True)
   lit = np.asarray(controller.lit(trace.ctrl))  # (trials, T, n)
   rows = []
   for k, (s, sd) in enumerate(zip(strategy, seed)):
@@ -114,7 +117,8 @@ def main() -> None:
   res["chains_se"] = by["chains"].sem().round(2)
   pd.set_option("display.width", 250)
   print(f"P e->c {args.p_expl_chain}, P c->e {args.p_chain_expl}, {args.seeds} seeds, "
-        f"{args.robots} robots, {args.seconds:.0f} s, model {model}, params {args.param}")
+        f"{args.robots} robots, {args.seconds:.0f} s, model {model}, params {args.param}, "
+        f"physics {args.physics}")
   print(res.T.sort_index().to_string())
   for s in args.strategies:
     heads, free = course(trace, lit, np.nonzero(strategy == s)[0], steps, params)
