@@ -35,6 +35,7 @@ from mujoco.mjx._src import collision_driver, constraint, passive, smooth, solve
 
 import swarmjax as sj  # noqa: E402
 from benchmarks.bench import bench_cells  # noqa: E402
+from benchmarks.kernel_count import computations, opcode  # noqa: E402
 from swarmjax import metrics, trial, world  # noqa: E402
 from swarmjax.cli import physics_overrides  # noqa: E402
 from swarmjax.config import Model  # noqa: E402
@@ -79,31 +80,19 @@ def hlo_instructions(hlo: str) -> dict:
   The stage is the path of known scopes in the instruction's ``op_name`` ("" for an instruction
   that XLA made without one: a dot split off a fusion, a copy). The computation (a loop's body,
   the entry) places every instruction, named or not: the substep loop's body holds the physics."""
-  table, comps, comp = {}, collections.defaultdict(collections.Counter), None
-  for line in hlo.splitlines():
-    if line and not line.startswith(" ") and line.rstrip().endswith("{"):
-      comp = line.split()[1] if line.startswith("ENTRY") else line.split()[0]
-      continue
-    head = re.match(r"^\s*(?:ROOT\s+)?%?([\w.\-]+) = (.*)$", line)
-    if not head:
-      continue
-    name, rest = head.groups()
-    if rest.startswith("("):  # a tuple type: skip to its closing parenthesis
-      depth = 0
-      for i, ch in enumerate(rest):
-        depth += (ch == "(") - (ch == ")")
-        if depth == 0:
-          rest = rest[i + 1:]
-          break
-    else:
-      rest = rest.split(" ", 1)[1] if " " in rest else ""
-    op = re.match(r"\s*([\w\-]+)\(", rest)
-    target = re.search(r'custom_call_target="([^"]*)"', rest)
-    op_name = re.search(r'op_name="([^"]*)"', rest)
-    stage = stage_of(op_name.group(1)) if op_name else ""
-    if stage:
-      comps[comp][stage.split("/")[0]] += 1
-    table[name] = (op.group(1) if op else "?", target.group(1) if target else "", stage, comp)
+  table, comps = {}, collections.defaultdict(collections.Counter)
+  for comp, lines in computations(hlo).items():
+    comp = comp.removeprefix("ENTRY:")
+    for line in lines:
+      head = re.match(r"^\s*(?:ROOT\s+)?%?([\w.\-]+) = ", line)
+      if not head:
+        continue
+      target = re.search(r'custom_call_target="([^"]*)"', line)
+      op_name = re.search(r'op_name="([^"]*)"', line)
+      stage = stage_of(op_name.group(1)) if op_name else ""
+      if stage:
+        comps[comp][stage.split("/")[0]] += 1
+      table[head.group(1)] = (opcode(line) or "?", target.group(1) if target else "", stage, comp)
   return table, {c: ", ".join(f"{stage} {100 * k / sum(n.values()):.0f}%"
                                for stage, k in n.most_common(2)) for c, n in comps.items()}
 
@@ -171,7 +160,7 @@ def profile(batch, steps, params, physics, top):
   for op, (n, ns) in by_op.items():
     opcode, target, stage, comp = lookup(table, op)
     stage = stage or "(no stage)"
-    comp = f"{comp_stage.get(comp) or 'no stage'} [{comp.lstrip('%')}]"
+    comp = f"{comp_stage.get(comp) or 'no stage'} [{comp}]"
     for group, key in ((by_stage, stage), (by_comp, comp)):
       group[key][0] += n
       group[key][1] += ns
