@@ -38,18 +38,25 @@ def bench_cells(seeds):
   return np.repeat(grid, 10)[seeds % 100], np.tile(grid, 10)[seeds % 100]
 
 
-def bench_one(setup, batch, steps, params, physics, repeats):
-  """Compiles once, then times ``repeats`` runs of one batch; returns a result dict."""
+def bench_batch(setup, batch, steps, params, physics):
+  """(jitted rollout, its arguments (MJX model, seeds (batch,), Knobs)) of one bench batch:
+  seeds 0 .. batch - 1 at ``bench_cells``."""
   mjx_model, fn = sj.compiled_batch(setup, params, physics, steps)
   seeds = jnp.arange(batch, dtype=jnp.int32)
   k = as_jax(knobs(setup.strategy, Model(), *bench_cells(np.arange(batch))))
+  return fn, (mjx_model, seeds, k)
+
+
+def bench_one(setup, batch, steps, params, physics, repeats):
+  """Compiles once, then times ``repeats`` runs of one batch; returns a result dict."""
+  fn, args = bench_batch(setup, batch, steps, params, physics)
   t0 = time.perf_counter()
-  compiled = fn.lower(mjx_model, seeds, k).compile()
+  compiled = fn.lower(*args).compile()
   compile_s = time.perf_counter() - t0
   times = []
   for _ in range(repeats):
     t0 = time.perf_counter()
-    outcome, _ = compiled(mjx_model, seeds, k)
+    outcome, _ = compiled(*args)
     jax.block_until_ready(outcome)
     times.append(time.perf_counter() - t0)
   run_s = float(np.median(times))

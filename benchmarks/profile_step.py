@@ -29,17 +29,13 @@ import time
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
 import jax  # noqa: E402
-import jax.numpy as jnp  # noqa: E402
-import numpy as np  # noqa: E402
 from mujoco.mjx._src import collision_driver, constraint, passive, smooth, solver  # noqa: E402
 
 import swarmjax as sj  # noqa: E402
-from benchmarks.bench import bench_cells  # noqa: E402
+from benchmarks.bench import bench_batch  # noqa: E402
 from benchmarks.kernel_count import computations, opcode  # noqa: E402
 from swarmjax import metrics, trial, world  # noqa: E402
 from swarmjax.cli import physics_overrides  # noqa: E402
-from swarmjax.config import Model  # noqa: E402
-from swarmjax.knobs import as_jax, knobs  # noqa: E402
 from swarmjax.storage import git_commit  # noqa: E402
 
 # (module, function name): functions called through their module's globals at run time, so a
@@ -136,16 +132,14 @@ def lookup(table: dict, op: str) -> tuple:
 def profile(batch, steps, params, physics, top):
   """Compiles, warms up, traces one run; returns the report dict."""
   setup = sj.Setup(10, "moving", params.prey_distance_for_label(270))
-  mjx_model, fn = sj.compiled_batch(setup, params, physics, steps)
-  seeds = jnp.arange(batch, dtype=jnp.int32)
-  k = as_jax(knobs(setup.strategy, Model(), *bench_cells(np.arange(batch))))
-  compiled = fn.lower(mjx_model, seeds, k).compile()
+  fn, args = bench_batch(setup, batch, steps, params, physics)
+  compiled = fn.lower(*args).compile()
   table, comp_stage = hlo_instructions(compiled.as_text())
-  jax.block_until_ready(compiled(mjx_model, seeds, k))
+  jax.block_until_ready(compiled(*args))
   with tempfile.TemporaryDirectory() as trace_dir:
     with jax.profiler.trace(trace_dir):
       t0 = time.perf_counter()
-      jax.block_until_ready(compiled(mjx_model, seeds, k))
+      jax.block_until_ready(compiled(*args))
       wall_s = time.perf_counter() - t0
     plane, events = device_events(trace_dir)
   # A loop's or call's thunk on the CPU spans its body's thunks: only the leaves are kernels.
@@ -221,7 +215,7 @@ def main(argv=None):
   parser.add_argument("--out", default=None, help="write the report as JSON here")
   args = parser.parse_args(argv)
   params = sj.Params()
-  physics = physics_overrides(args.physics, params) if args.physics else sj.Physics()
+  physics = physics_overrides(args.physics, params)
   add_scopes()
   report = profile(args.batch, args.steps, params, physics, args.top)
   print_report(report)
