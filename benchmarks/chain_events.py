@@ -9,11 +9,13 @@ the condition that ended it.
 A join is *to the nest* (a new chain), *to a tail* (a lit member with no lit member joined to
 it) or *a branch* (to a lit member that already has a lit member joined to it); each ends
 positioned (REACHED), given up (GIVE_UP) or neither by the horizon. A head is a lit member whose
-join was to the nest; its end is the row that unchains it (MERGE, LEAVE, ALONE). Prints the
-counts a trial, per strategy, and the chains at the end with their SE; then, per strategy, the
-heads (lit blue members that perceive the nest: what ``n_chains`` counts at the end) averaged over
-each tenth of the run, and the share of an explorer's orbit round the nest (radius 0.31 m) from
-which no lit member is within the camera's range (occlusion ignored).
+join was to the nest; its end is the row that unchains it (MERGE, LEAVE, ALONE), and where the
+robot that ended it is next positioned (a new head, a tail, a branch or none by the horizon).
+Prints the counts a trial, per strategy, and the chains at the end with their SE; then, per
+strategy, the heads (lit blue members that perceive the nest: what ``n_chains`` counts at the
+end) averaged over each tenth of the run, the share of an explorer's orbit round the nest
+(radius 0.31 m) from which no lit member is within the camera's range (occlusion ignored), and
+for the heads that merged how long the two heads had coexisted and how far apart they began.
 """
 import argparse
 import os
@@ -43,6 +45,7 @@ def classify(trace, lit, trial: int, n: int):
   counts = {}
   add = lambda k: counts.__setitem__(k, counts.get(k, 0) + 1)  # noqa: E731
   steps = rows.shape[0]
+  joins = {}  # robot -> [(step, kind, end)] in time order
   for t, i in zip(*np.nonzero(rows == ROW[Cond.JOIN])):
     if t + 1 >= steps:
       continue
@@ -59,10 +62,35 @@ def classify(trace, lit, trial: int, n: int):
         "reached" if later[ends[0]] == ROW[Cond.REACHED] else "gave_up")
     add(f"join_{kind}")
     add(f"join_{kind}_{end}")
+    joins.setdefault(i, []).append((t, kind, end))
   for cond in (Cond.MERGE, Cond.LEAVE, Cond.ALONE):
     for t, i in zip(*np.nonzero(rows == ROW[cond])):
-      add(f"{'head' if anchor[t, i] == n else 'member'}_end_{cond.name.lower()}")
+      who = "head" if anchor[t, i] == n else "member"
+      add(f"{who}_end_{cond.name.lower()}")
+      if who == "head" and cond != Cond.ALONE:
+        # where the robot that ended a head is next positioned: a new head, or another chain
+        nxt = [kind for s, kind, end in joins.get(i, []) if s > t and end == "reached"][:1]
+        add(f"head_{cond.name.lower()}_then_{nxt[0] if nxt else 'none'}")
   return counts
+
+
+def head_merges(trace, lit, trial: int, n: int, t_control: float):
+  """[(seconds both heads had been heads, degrees apart round the nest then)] for each head
+  that ended by merging in one traced trial; its partner is the closest other head."""
+  rows, pose = trace.row[trial], trace.pose[trial]
+  head = lit[trial] & (trace.ctrl.anchor[trial] == n) & (trace.ctrl.colour[trial] == Colour.BLUE)
+  bearing = np.arctan2(pose[..., 1], pose[..., 0])  # (T, n) round the nest at the origin
+  found = []
+  for t, i in zip(*np.nonzero(rows == ROW[Cond.MERGE])):
+    others = [j for j in np.nonzero(head[t])[0] if j != i]
+    if not head[t, i] or not others:
+      continue
+    j = min(others, key=lambda j: np.linalg.norm(pose[t, i, :2] - pose[t, j, :2]))
+    both = head[: t + 1, i] & head[: t + 1, j]
+    start = t - int(np.argmin(both[::-1])) + 1 if not both.all() else 0
+    apart = np.degrees(abs(np.angle(np.exp(1j * (bearing[start, i] - bearing[start, j])))))
+    found.append(((t - start) * t_control, apart))
+  return found
 
 
 def course(trace, lit, trials, steps: int, params: sj.Params):
@@ -121,9 +149,16 @@ def main() -> None:
         f"physics {args.physics}")
   print(res.T.sort_index().to_string())
   for s in args.strategies:
-    heads, free = course(trace, lit, np.nonzero(strategy == s)[0], steps, params)
+    trials = np.nonzero(strategy == s)[0]
+    heads, free = course(trace, lit, trials, steps, params)
     print(f"{s}: heads per tenth of the run {np.round(heads, 2).tolist()}; "
           f"orbit out of sight of every lit member {free:.3f}")
+    merges = np.array([m for k in trials for m in head_merges(trace, lit, k, args.robots,
+                                                                params.t_control)])
+    if len(merges):
+      q = lambda a: np.percentile(a, [25, 50, 75]).round(1).tolist()  # noqa: E731
+      print(f"{s}: {len(merges)} head merges; both heads for {q(merges[:, 0])} s (quartiles), "
+            f"then {q(merges[:, 1])} degrees apart round the nest")
 
 
 if __name__ == "__main__":

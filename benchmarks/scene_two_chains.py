@@ -1,11 +1,13 @@
-"""Two chains side by side from the nest, no explorers (P expl->chain and P chain->expl 1e-9: no
-join, no probabilistic leave): do aligning's terms pull them together (C2-C4)? Two chains of
-``--members`` lit members each, their heads ``--apart`` degrees apart round the nest; prints, per
-strategy, separation and seed: merges (condition 3), heads (blue members that see the nest) at
-the end, the heads' angle apart at the end, and the smallest angle apart on the way.
+"""Two chains side by side from the nest, by default no explorers (P expl->chain and P
+chain->expl 1e-9: no join, no probabilistic leave): do aligning's terms pull them together
+(C2-C4)? Two chains of ``--members`` lit members each, their heads ``--apart`` degrees apart round
+the nest, and ``--explorers`` forward explorers on the explorers' orbit opposite them, joining
+and leaving with ``--p`` (P expl->chain, P chain->expl); prints, per strategy, separation and
+seed: merges (condition 3), heads (blue members that see the nest) at the end, the heads' angle
+apart at the end, and the smallest angle apart on the way.
 
     python benchmarks/scene_two_chains.py --apart 60 90 --seconds 200 --seeds 2 \
-        [--strategies aligning static] [--model align_next=beyond]
+        [--strategies aligning static] [--model align_next=beyond] [--explorers 1 --p 1 0.001]
 """
 
 import argparse
@@ -18,7 +20,7 @@ import numpy as np  # noqa: E402
 
 import swarmjax as sj  # noqa: E402
 from swarmjax.calibration import straight_chain  # noqa: E402
-from swarmjax.controller import Controller, Cond  # noqa: E402
+from swarmjax.controller import Controller, Cond, initial_controller  # noqa: E402
 
 
 def two_chains(members: int, apart_deg: float, params: sj.Params):
@@ -43,6 +45,27 @@ def two_chains(members: int, apart_deg: float, params: sj.Params):
   return np.concatenate(poses), both
 
 
+def with_explorers(pose, ctrl, k: int, params: sj.Params):
+  """(pose, Controller) with ``k`` forward explorers appended on the explorers' orbit (d_expl
+  from the nest's rim) round the far side of the nest, heading along the orbit; the chains'
+  anchors to the nest are renumbered to the new robot count."""
+  if not k:
+    return pose, ctrl
+  n = len(pose)
+  r = params.r_nest + params.d_expl + params.r_sbot
+  a = np.pi + np.linspace(-0.5, 0.5, k) * (k > 1)
+  extra = np.stack([r * np.cos(a), r * np.sin(a), a + np.pi / 2], -1)
+  explorer = initial_controller(k)
+  cat = lambda f: np.concatenate([np.asarray(getattr(ctrl, f)),  # noqa: E731
+                                  np.asarray(getattr(explorer, f))])
+  anchor = np.asarray(ctrl.anchor).copy()
+  anchor[anchor == n] = n + k
+  return np.concatenate([pose, extra]), Controller(
+      state=cat("state"), colour=cat("colour"), positioned=cat("positioned"),
+      saved=cat("saved"), anchor=np.concatenate([anchor, np.asarray(explorer.anchor)]),
+      join_step=cat("join_step"))
+
+
 def main() -> None:
   ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
   ap.add_argument("--members", type=int, default=2)
@@ -50,6 +73,9 @@ def main() -> None:
   ap.add_argument("--strategies", nargs="+", default=["aligning", "static"])
   ap.add_argument("--seconds", type=float, default=200.0)
   ap.add_argument("--seeds", type=int, default=2)
+  ap.add_argument("--explorers", type=int, default=0, help="forward explorers added")
+  ap.add_argument("--p", type=float, nargs=2, default=[1e-9, 1e-9],
+                  metavar=("P_EXPL_CHAIN", "P_CHAIN_EXPL"))
   ap.add_argument("--model", action="append", default=[], metavar="NAME=VALUE",
                   help="a Model reading, e.g. align_next=beyond")
   args = ap.parse_args()
@@ -59,12 +85,12 @@ def main() -> None:
   m = args.members
   print("strategy apart_deg seed merges heads_end apart_end_deg apart_min_deg lit_end")
   for apart in args.apart:
-    pose, ctrl = two_chains(m, apart, params)
+    pose, ctrl = with_explorers(*two_chains(m, apart, params), args.explorers, params)
     for strategy in args.strategies:
       for seed in range(args.seeds):
-        outcome, trace = sj.run_scenario(sj.Setup(2 * m, strategy), pose, ctrl, steps, seed=seed,
-                                         p_expl_chain=1e-9, p_chain_expl=1e-9, params=params,
-                                         model=model)
+        outcome, trace = sj.run_scenario(sj.Setup(len(pose), strategy), pose, ctrl, steps,
+                                         seed=seed, p_expl_chain=args.p[0],
+                                         p_chain_expl=args.p[1], params=params, model=model)
         head = np.arctan2(trace.pose[:, [0, m], 1], trace.pose[:, [0, m], 0])
         gap = np.degrees(np.abs(np.angle(np.exp(1j * (head[:, 0] - head[:, 1])))))
         print(strategy, apart, seed, int(outcome.transitions[Cond.MERGE]), int(outcome.n_chains),
