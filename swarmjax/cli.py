@@ -189,6 +189,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="add, beside the set, its first variant with this reading (--model "
                    "names) or parameter (--param names) changed; several joined by + make one "
                    "variant that changes them together (repeatable: one variant each)")
+  cal.add_argument("--vary-only", action="store_true",
+                   help="run and score only the --vary variants, not the set they are varied "
+                   "from (its first variant stays their base): a reading whose base has been "
+                   "scored before, at the device time of the reading alone")
   cal.add_argument("--physics", action="append", metavar="NAME=VALUE",
                    help="a physics setting for every variant of the run (repeatable; "
                    "substeps=S alone sets the timestep to t_control / S); "
@@ -359,8 +363,10 @@ def calibrate(args):
       fields = cfg.Model if pair.partition("=")[0] in cfg.CHOICES else cfg.Params
       pairs += parse_overrides([pair], fields, "vary").items()
     changes.append(tuple(pairs))
+  if args.vary_only and not changes:
+    raise ValueError("--vary-only needs at least one --vary")
   variants = cal.VARIANT_SETS[args.variants]()
-  variants += cal.varied(variants[0], changes)
+  variants = ([] if args.vary_only else variants) + cal.varied(variants[0], changes)
   physics = physics_overrides(args.physics, cfg.Params())
   out = args.out or os.path.join("results", "calibration", args.variants)
   require_writable_folder(out, "--out")

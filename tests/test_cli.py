@@ -75,12 +75,32 @@ def test_messages_name_the_kind_of_value_and_count_in_words(capsys):
 @pytest.mark.parametrize("argv, message", [
     (["--vary", "v_max=0.15+g_mp_last=fast"], "'fast' is not a number"),
     (["--vary", "v_max=0.15+no_such=1"], "expected NAME=VALUE"),
-    (["--physics", "substeps=many"], "'many' is not an integer")])
+    (["--physics", "substeps=many"], "'many' is not an integer"),
+    (["--vary-only"], "--vary-only needs at least one --vary")])
 def test_calibrate_refuses_a_bad_variant_or_physics_setting_before_any_compute(
     argv, message, tmp_path, capsys):
   assert cli.main(["calibrate", *argv, "--out", str(tmp_path / "out")]) == 2
   assert message in capsys.readouterr().err
   assert not (tmp_path / "out").exists()
+
+
+def test_vary_only_runs_the_varied_variants_without_their_base(tmp_path, monkeypatch):
+  from swarmjax import calibration as cal
+  ran = []
+
+  def run_calibration(config, out, chunk=None, progress=None):
+    ran.append(config)
+    raise KeyboardInterrupt  # stop before any compute; main reports it and returns 130
+
+  monkeypatch.setattr(cal, "run_calibration", run_calibration)
+  argv = ["calibrate", "--vary", "v_max=0.15+g_mp_last=0.175", "--vary",
+          "joiner_motion=circling", "--out", str(tmp_path / "out")]
+  cli.main([*argv, "--vary-only"])
+  cli.main(argv)
+  assert [[v.name for v in config.variants] for config in ran] == [
+      ["v_max=0.15+g_mp_last=0.175", "joiner_motion=circling"],
+      ["defaults", "v_max=0.15+g_mp_last=0.175", "joiner_motion=circling"]]
+  assert dict(ran[0].variants[0].params) == {"v_max": 0.15, "g_mp_last": 0.175}
 
 
 def test_substeps_alone_set_the_timestep_that_fills_a_control_step():
