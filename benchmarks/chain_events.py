@@ -15,7 +15,8 @@ Prints the counts a trial, per strategy, and the chains at the end with their SE
 strategy, the heads (lit blue members that perceive the nest: what ``n_chains`` counts at the
 end) averaged over each tenth of the run, the share of an explorer's orbit round the nest
 (radius 0.31 m) from which no lit member is within the camera's range (occlusion ignored), and
-for the heads that merged how long the two heads had coexisted and how far apart they began.
+for the heads that merged how long the two heads had coexisted and how far apart they began,
+and how far a head turned round the nest in the 60 s after a follower was positioned behind it.
 """
 import argparse
 import os
@@ -93,6 +94,22 @@ def head_merges(trace, lit, trial: int, n: int, t_control: float):
   return found
 
 
+def head_shifts(trace, lit, trial: int, n: int, window: int):
+  """Degrees a head turned round the nest over ``window`` steps from each join that positioned
+  a follower behind it, in one traced trial."""
+  rows, pose, anchor = trace.row[trial], trace.pose[trial], trace.ctrl.anchor[trial]
+  head = lit[trial] & (anchor == n) & (trace.ctrl.colour[trial] == Colour.BLUE)
+  bearing = np.arctan2(pose[..., 1], pose[..., 0])
+  steps = rows.shape[0]
+  shifts = []
+  for t, i in zip(*np.nonzero(rows == ROW[Cond.REACHED])):
+    h = anchor[t, i]
+    if h >= n or not head[t, h] or t + window >= steps or not head[t:t + window + 1, h].all():
+      continue
+    shifts.append(np.degrees(abs(np.angle(np.exp(1j * (bearing[t + window, h] - bearing[t, h]))))))
+  return shifts
+
+
 def course(trace, lit, trials, steps: int, params: sj.Params):
   """(heads per tenth of the run (10,), free share of the orbit) over ``trials``, sampled every
   50 steps."""
@@ -155,6 +172,12 @@ def main() -> None:
           f"orbit out of sight of every lit member {free:.3f}")
     merges = np.array([m for k in trials for m in head_merges(trace, lit, k, args.robots,
                                                                 params.t_control)])
+    shifts = [x for k in trials for x in head_shifts(trace, lit, k, args.robots,
+                                                     int(round(60 / params.t_control)))]
+    if shifts:
+      print(f"{s}: {len(shifts)} followers positioned behind a head; the head turned "
+            f"{np.percentile(shifts, [25, 50, 75, 90]).round(1).tolist()} degrees round the "
+            "nest in the next 60 s (quartiles, 90th percentile)")
     if len(merges):
       q = lambda a: np.percentile(a, [25, 50, 75]).round(1).tolist()  # noqa: E731
       print(f"{s}: {len(merges)} head merges; both heads for {q(merges[:, 0])} s (quartiles), "
