@@ -10,7 +10,9 @@ A join is *to the nest* (a new chain), *to a tail* (a lit member with no lit mem
 it) or *a branch* (to a lit member that already has a lit member joined to it); each ends
 positioned (REACHED), given up (GIVE_UP) or neither by the horizon. A head is a lit member whose
 join was to the nest; its end is the row that unchains it (MERGE, LEAVE, ALONE), and where the
-robot that ended it is next positioned (a new head, a tail, a branch or none by the horizon).
+robot that ended it is next positioned (a new head, a tail, a branch or none by the horizon)
+and whether its first try after that was a join to the nest that gave up (a count that never
+occurred is not printed).
 Prints the counts a trial, per strategy, and the chains at the end with their SE; then, per
 strategy, the heads (lit blue members that perceive the nest: what ``n_chains`` counts at the
 end) averaged over each tenth of the run, the share of an explorer's orbit round the nest
@@ -70,8 +72,11 @@ def classify(trace, lit, trial: int, n: int):
       add(f"{who}_end_{cond.name.lower()}")
       if who == "head" and cond != Cond.ALONE:
         # where the robot that ended a head is next positioned: a new head, or another chain
-        nxt = [kind for s, kind, end in joins.get(i, []) if s > t and end == "reached"][:1]
+        after = [(kind, end) for s, kind, end in joins.get(i, []) if s > t]
+        nxt = [kind for kind, end in after if end == "reached"][:1]
         add(f"head_{cond.name.lower()}_then_{nxt[0] if nxt else 'none'}")
+        if after and after[0] == ("nest", "gave_up"):  # its first try to start over failed
+          add(f"head_{cond.name.lower()}_restart_gave_up")
   return counts
 
 
