@@ -80,12 +80,23 @@ def classify(trace, lit, trial: int, n: int):
   return counts
 
 
-def head_merges(trace, lit, trial: int, n: int, t_control: float):
+def head_track(trace, lit, trial: int, n: int):
+  """(head (T, n): lit blue members joined to the nest, bearing (T, n): each robot's angle round
+  the nest at the origin) of one traced trial."""
+  head = lit[trial] & (trace.ctrl.anchor[trial] == n) & (trace.ctrl.colour[trial] == Colour.BLUE)
+  pose = trace.pose[trial]
+  return head, np.arctan2(pose[..., 1], pose[..., 0])
+
+
+def degrees_apart(a, b):
+  """The angle between two bearings (radians), in degrees within [0, 180]."""
+  return np.degrees(abs(np.angle(np.exp(1j * (a - b)))))
+
+
+def head_merges(trace, trial: int, head, bearing, t_control: float):
   """[(seconds both heads had been heads, degrees apart round the nest then)] for each head
   that ended by merging in one traced trial; its partner is the closest other head."""
   rows, pose = trace.row[trial], trace.pose[trial]
-  head = lit[trial] & (trace.ctrl.anchor[trial] == n) & (trace.ctrl.colour[trial] == Colour.BLUE)
-  bearing = np.arctan2(pose[..., 1], pose[..., 0])  # (T, n) round the nest at the origin
   found = []
   for t, i in zip(*np.nonzero(rows == ROW[Cond.MERGE])):
     others = [j for j in np.nonzero(head[t])[0] if j != i]
@@ -94,24 +105,21 @@ def head_merges(trace, lit, trial: int, n: int, t_control: float):
     j = min(others, key=lambda j: np.linalg.norm(pose[t, i, :2] - pose[t, j, :2]))
     both = head[: t + 1, i] & head[: t + 1, j]
     start = t - int(np.argmin(both[::-1])) + 1 if not both.all() else 0
-    apart = np.degrees(abs(np.angle(np.exp(1j * (bearing[start, i] - bearing[start, j])))))
-    found.append(((t - start) * t_control, apart))
+    found.append(((t - start) * t_control, degrees_apart(bearing[start, i], bearing[start, j])))
   return found
 
 
-def head_shifts(trace, lit, trial: int, n: int, window: int):
+def head_shifts(trace, trial: int, head, bearing, n: int, window: int):
   """Degrees a head turned round the nest over ``window`` steps from each join that positioned
   a follower behind it, in one traced trial."""
-  rows, pose, anchor = trace.row[trial], trace.pose[trial], trace.ctrl.anchor[trial]
-  head = lit[trial] & (anchor == n) & (trace.ctrl.colour[trial] == Colour.BLUE)
-  bearing = np.arctan2(pose[..., 1], pose[..., 0])
+  rows, anchor = trace.row[trial], trace.ctrl.anchor[trial]
   steps = rows.shape[0]
   shifts = []
   for t, i in zip(*np.nonzero(rows == ROW[Cond.REACHED])):
     h = anchor[t, i]
     if h >= n or not head[t, h] or t + window >= steps or not head[t:t + window + 1, h].all():
       continue
-    shifts.append(np.degrees(abs(np.angle(np.exp(1j * (bearing[t + window, h] - bearing[t, h]))))))
+    shifts.append(degrees_apart(bearing[t + window, h], bearing[t, h]))
   return shifts
 
 
@@ -175,10 +183,13 @@ def main() -> None:
     heads, free = course(trace, lit, trials, steps, params)
     print(f"{s}: heads per tenth of the run {np.round(heads, 2).tolist()}; "
           f"orbit out of sight of every lit member {free:.3f}")
-    merges = np.array([m for k in trials for m in head_merges(trace, lit, k, args.robots,
-                                                                params.t_control)])
-    shifts = [x for k in trials for x in head_shifts(trace, lit, k, args.robots,
-                                                     int(round(60 / params.t_control)))]
+    merges, shifts = [], []
+    for k in trials:
+      head, bearing = head_track(trace, lit, k, args.robots)
+      merges += head_merges(trace, k, head, bearing, params.t_control)
+      shifts += head_shifts(trace, k, head, bearing, args.robots,
+                            int(round(60 / params.t_control)))
+    merges = np.array(merges)
     if shifts:
       print(f"{s}: {len(shifts)} followers positioned behind a head; the head turned "
             f"{np.percentile(shifts, [25, 50, 75, 90]).round(1).tolist()} degrees round the "

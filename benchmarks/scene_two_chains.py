@@ -11,11 +11,13 @@ apart at the end, and the smallest angle apart on the way.
 """
 
 import argparse
+import dataclasses
 import os
 import sys
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
+import jax  # noqa: E402
 import numpy as np  # noqa: E402
 
 import swarmjax as sj  # noqa: E402
@@ -38,11 +40,14 @@ def two_chains(members: int, apart_deg: float, params: sj.Params):
   n = 2 * members
   anchor = np.concatenate([np.array([n, *range(members - 1)]),
                            np.array([n, *range(members, n - 1)])]).astype(np.int32)
-  cat = lambda f: np.concatenate([np.asarray(getattr(ctrl, f))] * 2)  # noqa: E731
-  both = Controller(state=cat("state"), colour=cat("colour"), positioned=cat("positioned"),
-                    saved=cat("saved"), anchor=anchor,
-                    join_step=np.arange(n, dtype=np.int32))
+  both = dataclasses.replace(concat(ctrl, ctrl), anchor=anchor,
+                             join_step=np.arange(n, dtype=np.int32))
   return np.concatenate(poses), both
+
+
+def concat(*ctrls) -> Controller:
+  """One Controller of the robots of several, in order (every register concatenated)."""
+  return jax.tree_util.tree_map(lambda *a: np.concatenate([np.asarray(x) for x in a]), *ctrls)
 
 
 def with_explorers(pose, ctrl, k: int, params: sj.Params):
@@ -55,15 +60,10 @@ def with_explorers(pose, ctrl, k: int, params: sj.Params):
   r = params.r_nest + params.d_expl + params.r_sbot
   a = np.pi + np.linspace(-0.5, 0.5, k) * (k > 1)
   extra = np.stack([r * np.cos(a), r * np.sin(a), a + np.pi / 2], -1)
-  explorer = initial_controller(k)
-  cat = lambda f: np.concatenate([np.asarray(getattr(ctrl, f)),  # noqa: E731
-                                  np.asarray(getattr(explorer, f))])
-  anchor = np.asarray(ctrl.anchor).copy()
-  anchor[anchor == n] = n + k
-  return np.concatenate([pose, extra]), Controller(
-      state=cat("state"), colour=cat("colour"), positioned=cat("positioned"),
-      saved=cat("saved"), anchor=np.concatenate([anchor, np.asarray(explorer.anchor)]),
-      join_step=cat("join_step"))
+  both = concat(ctrl, initial_controller(k))
+  anchor = both.anchor.copy()
+  anchor[:n][anchor[:n] == n] = n + k
+  return np.concatenate([pose, extra]), dataclasses.replace(both, anchor=anchor)
 
 
 def main() -> None:
