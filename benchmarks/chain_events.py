@@ -19,6 +19,8 @@ end) averaged over each tenth of the run, the share of an explorer's orbit round
 (radius 0.31 m) from which no lit member is within the camera's range (occlusion ignored), and
 for the heads that merged how long the two heads had coexisted and how far apart they began,
 and how far a head turned round the nest in the 60 s after a follower was positioned behind it.
+With ``--plot PNG``, a figure of each head's angle round the nest over the run (the first
+``--plot-seeds`` seeds of every strategy), with the steps where a head merged or left.
 """
 import argparse
 import os
@@ -110,8 +112,8 @@ def head_merges(trace, trial: int, head, bearing, t_control: float):
 
 
 def head_shifts(trace, trial: int, head, bearing, n: int, window: int):
-  """Degrees a head turned round the nest over ``window`` steps from each join that positioned
-  a follower behind it, in one traced trial."""
+  """Degrees a head turned round the nest (counter-clockwise positive) over ``window`` steps
+  from each join that positioned a follower behind it, in one traced trial."""
   rows, anchor = trace.row[trial], trace.ctrl.anchor[trial]
   steps = rows.shape[0]
   shifts = []
@@ -119,8 +121,47 @@ def head_shifts(trace, trial: int, head, bearing, n: int, window: int):
     h = anchor[t, i]
     if h >= n or not head[t, h] or t + window >= steps or not head[t:t + window + 1, h].all():
       continue
-    shifts.append(degrees_apart(bearing[t + window, h], bearing[t, h]))
+    shifts.append(np.degrees(np.angle(np.exp(1j * (bearing[t + window, h] - bearing[t, h])))))
   return shifts
+
+
+def plot_heads(trace, lit, strategy, seed, chains, n: int, params: sj.Params, path: str,
+               title: str, per_strategy: int):
+  """Saves (PNG) each head's angle round the nest over time: one panel per strategy (rows) and
+  seed (columns), one colour per robot, its merges (x) and leaves (o) marked; ``chains``
+  (trials,) the chains at the end."""
+  import matplotlib
+  matplotlib.use("Agg")
+  import matplotlib.pyplot as plt
+
+  names = list(dict.fromkeys(strategy))
+  fig, axes = plt.subplots(len(names), per_strategy, figsize=(3.2 * per_strategy, 2.4 * len(names)),
+                           sharex=True, sharey=True, squeeze=False, constrained_layout=True)
+  every = int(round(1 / params.t_control))  # one point a second
+  for r, s in enumerate(names):
+    for c, k in enumerate(np.nonzero(strategy == s)[0][:per_strategy]):
+      ax = axes[r, c]
+      head, bearing = head_track(trace, lit, k, n)
+      t = np.arange(head.shape[0]) * params.t_control
+      degrees = np.degrees(bearing)
+      for i in range(n):
+        at = np.nonzero(head[:, i])[0][::every]
+        ax.plot(t[at], degrees[at, i], ".", ms=1.5, color=f"C{i}")
+      for cond, mark in ((Cond.MERGE, "x"), (Cond.LEAVE, "o")):
+        at, i = np.nonzero((trace.row[k] == ROW[cond]) & head)
+        ax.plot(t[at], degrees[at, i], mark, ms=5, mfc="none", color="black",
+                label=cond.name.lower() if r == c == 0 else None)
+      ax.set_title(f"{s}, seed {seed[k]}: {int(chains[k])} chains at the end", fontsize=8)
+      ax.set_ylim(-180, 180)
+      ax.set_yticks([-180, -90, 0, 90, 180])
+  for ax in axes[-1]:
+    ax.set_xlabel("time (s)")
+  for ax in axes[:, 0]:
+    ax.set_ylabel("head's angle round the nest")
+  axes[0, 0].legend(loc="lower left", fontsize=7, frameon=False)
+  fig.suptitle(title, fontsize=9)
+  fig.savefig(path, dpi=110)
+  plt.close(fig)
 
 
 def course(trace, lit, trials, steps: int, params: sj.Params):
@@ -154,6 +195,8 @@ def main() -> None:
                   help="a Params field for every trial, e.g. camera_distance_noise=0")
   ap.add_argument("--physics", action="append", default=[], metavar="NAME=VALUE",
                   help="a Physics setting for every trial, e.g. solver_iterations=2")
+  ap.add_argument("--plot", metavar="PNG", help="draw the heads' angles round the nest here")
+  ap.add_argument("--plot-seeds", type=int, default=3, help="seeds per strategy in --plot")
   args = ap.parse_args()
   model = sj.Model(**parse_overrides(args.model, sj.Model, "model"))
   params = sj.Params(**parse_overrides(args.param, sj.Params, "param"))
@@ -191,13 +234,22 @@ def main() -> None:
                             int(round(60 / params.t_control)))
     merges = np.array(merges)
     if shifts:
+      shifts = np.array(shifts)
       print(f"{s}: {len(shifts)} followers positioned behind a head; the head turned "
-            f"{np.percentile(shifts, [25, 50, 75, 90]).round(1).tolist()} degrees round the "
-            "nest in the next 60 s (quartiles, 90th percentile)")
+            f"{np.percentile(abs(shifts), [25, 50, 75, 90]).round(1).tolist()} degrees round the "
+            "nest in the next 60 s (quartiles, 90th percentile); of the turns over 5 degrees "
+            f"{(shifts > 5).sum()} counter-clockwise, {(shifts < -5).sum()} clockwise")
     if len(merges):
       q = lambda a: np.percentile(a, [25, 50, 75]).round(1).tolist()  # noqa: E731
       print(f"{s}: {len(merges)} head merges; both heads for {q(merges[:, 0])} s (quartiles), "
             f"then {q(merges[:, 1])} degrees apart round the nest")
+  if args.plot:
+    readings = ", ".join(args.model + args.param + args.physics) or "the defaults"
+    plot_heads(trace, lit, strategy, seed, np.asarray(out.n_chains), args.robots, params,
+               args.plot, f"Heads round the nest: P e->c {args.p_expl_chain}, P c->e "
+               f"{args.p_chain_expl}, {args.robots} robots, {readings}",
+               min(args.plot_seeds, args.seeds))
+    print(f"figure: {args.plot}")
 
 
 if __name__ == "__main__":
