@@ -56,6 +56,13 @@ HEAD_ALIGN = (
     "never",  # ...never: the nest is its reference for distance alone; members from the second on
     # align
 )
+# Condition 3 compares d_merge (3 cm) with the distance between two same-colour members...
+MERGE_DISTANCE = (
+    "body_gap",  # ...between their bodies, |c_i - c_j| - 2 r_sbot: touching members merge
+    "perceived",  # ...as the camera returns it, to the other's rim (|c_i - c_j| - r_sbot), as
+    # every other distance of the thesis: at least r_sbot (5.9 cm) at contact, so a merge never
+    # completes and only the attraction (eq. 3.7) acts
+)
 # A positioned chain-member that perceives no robot and not the nest (condition 6)...
 MEMBER_ALONE = (
     "stays",  # ...keeps its place and its LEDs
@@ -69,7 +76,7 @@ class Model:
 
   leave_rule: condition 2, one of LEAVE_RULES; joiner_give_up: one of JOINER_GIVE_UP;
   member_alone: one of MEMBER_ALONE; align_next: one of ALIGN_NEXT; head_align: one of
-  HEAD_ALIGN; joiner_motion: one of JOINER_MOTION.
+  HEAD_ALIGN; joiner_motion: one of JOINER_MOTION; merge_distance: one of MERGE_DISTANCE.
   """
 
   leave_rule: str = "tail_no_explorer"
@@ -78,6 +85,7 @@ class Model:
   align_next: str = "closest"
   head_align: str = "with_nest"
   joiner_motion: str = "away"
+  merge_distance: str = "body_gap"
 
   def __post_init__(self):
     for name, choices in CHOICES.items():
@@ -91,12 +99,12 @@ class Model:
     """The readings the first full grid (results/sweep-v1) was made with (the project's first)."""
     return cls(leave_rule="only_previous", joiner_give_up="crowded_or_lost",
                member_alone="stays", align_next="closest", head_align="with_nest",
-               joiner_motion="away")
+               joiner_motion="away", merge_distance="body_gap")
 
 
 CHOICES = {"leave_rule": LEAVE_RULES, "joiner_give_up": JOINER_GIVE_UP,
            "member_alone": MEMBER_ALONE, "align_next": ALIGN_NEXT, "head_align": HEAD_ALIGN,
-           "joiner_motion": JOINER_MOTION}
+           "joiner_motion": JOINER_MOTION, "merge_distance": MERGE_DISTANCE}
 
 STRATEGIES = tuple(STRATEGY_TERMS)
 GRID_PROBABILITIES = (0.001, 0.002, 0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0)
@@ -117,7 +125,7 @@ class Params:
   d_chain: float = 0.40
   d_expl: float = 0.15
   d_lost: float = 0.10
-  d_merge: float = 0.03  # body gap, not perceived distance (docs/model.md, section 1)
+  d_merge: float = 0.03  # to a body gap by default (Model.merge_distance; docs/model.md)
   v_max: float = 0.075  # Table 3.3; the thesis's 10-15 s circle (B1) would need 0.15
   t_control: float = 0.1
   g_ad: float = 5.0

@@ -182,9 +182,10 @@ def conditions(ctrl: Controller, objects: Objects, nb: Neighbours, u, knobs: Kno
   n_members = nb.member.sum()
   any_member, any_robot = nb.member.any(), nb.robot.any()
   prev, prev_seen = nb.prev, nb.has_prev
-  body_gap = objects.dist - params.r_sbot
+  # Model.merge_distance: the body gap, or the perceived distance (to the other's rim)
+  gap = jnp.stack([objects.dist - params.r_sbot, objects.dist])[knobs.code("merge_distance")]
   clockwise = wrap_angle(objects.bearing - objects.bearing[prev]) < 0
-  merge = prev_seen & (nb.same & (body_gap < params.d_merge) & clockwise).any()
+  merge = prev_seen & (nb.same & (gap < params.d_merge) & clockwise).any()
   nothing_else = jnp.all(~seen | nb.previous)
   sees_next = nb.next.any()
   sees = lambda c: (seen & (colour == c)).any()  # noqa: E731

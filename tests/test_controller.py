@@ -105,6 +105,15 @@ def test_cond3_not_beyond_d_merge():
   assert step(member(B), seen, u=0.9).state == CL
 
 
+def test_merge_distance_perceived_never_merges_members_that_touch():
+  # Touching (body gap 0): the camera returns the other's rim at r_sbot = 5.9 cm, over d_merge.
+  seen = objects((NEST, Colour.NEST, 0.4, 0.0), (2, B, P.r_sbot, -0.5))
+  assert step(member(B), seen, u=0.9, p_ce=0.001).state == BE
+  assert step(member(B), seen, u=0.9, p_ce=0.001, merge_distance="perceived").state == CL
+  nearer = objects((NEST, Colour.NEST, 0.4, 0.0), (2, B, P.d_merge - 0.01, -0.5))
+  assert step(member(B), nearer, u=0.9, p_ce=0.001, merge_distance="perceived").state == BE
+
+
 # Conditions 4, 5, 6.
 def test_cond5_explorer_without_members_is_lost_chain():
   new = step(robot(FE), objects((2, X, 0.3, 0.0)))

@@ -198,8 +198,9 @@ class ReferenceTrial:
         return
       candidates = self.previous_candidates(robot, seen)
       previous = self.closest(candidates)
+      body = self.options.merge_distance == "body_gap"
       merge = previous is not None and any(
-          o.colour == robot.colour and o.dist - p.r_sbot < p.d_merge
+          o.colour == robot.colour and o.dist - (p.r_sbot if body else 0.0) < p.d_merge
           and _wrap(o.bearing - previous.bearing) < 0 for o in seen)
       nothing_else = all(o in candidates for o in seen)
       sees = lambda colour: any(o.colour == colour for o in seen)  # noqa: E731
