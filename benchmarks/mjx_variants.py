@@ -1,15 +1,19 @@
 """Cost of one MJX substep of the 10-robot goal-search scene under variants of the MJCF model:
 solver iterations, MuJoCo flags, and (as counterfactuals outside docs/model.md, section 3) the model without
-actuators or without the heading hinge. For each: time per trial-substep, and XLA's estimates of
-the flops and bytes one substep moves per trial.
+actuators or without the heading hinge; and under another substep function: MJX's step without
+the stages that recompute the mass matrix, which is constant in this scene. For each: time per
+trial-substep, XLA's estimates of the flops and bytes one substep moves per trial, and for
+another substep function how far its positions end from ``mjx.step``'s.
 
     python benchmarks/mjx_variants.py --batch 256 --substeps 50
 
-The variants only rewrite the MJCF that ``swarmjax.world.build_mjcf`` produces; the controller is
-not involved (constant drive commands), so this isolates what MJX itself costs.
+The variants only rewrite the MJCF that ``swarmjax.world.build_mjcf`` produces, or the substep
+function; the controller is not involved (constant drive commands), so this isolates what MJX
+itself costs.
 """
 
 import argparse
+import functools
 import os
 import re
 import sys
@@ -25,19 +29,41 @@ from benchmarks.stages import compiled_cost  # noqa: E402
 from swarmjax import world  # noqa: E402
 from swarmjax.trial import World, place_robots  # noqa: E402
 from swarmjax.world import mujoco, mjx  # noqa: E402
+from mujoco.mjx._src import collision_driver, constraint, forward, smooth, solver  # noqa: E402,I100
+
+
+def constant_mass_step(m, d):
+  """``mjx.step`` (MJX 3.17's stages, Euler) less ``crb``, ``factor_m``, ``com_vel``, ``passive``
+  and ``rne``: every robot's centre of mass lies on its hinge axis, so the mass matrix is the
+  same in every state and the bias forces are zero; ``d`` carries the matrix and its factor from
+  the ``mjx.forward`` before the first substep."""
+  d = smooth.kinematics(m, d)
+  d = smooth.com_pos(m, d)
+  d = collision_driver.collision(m, d)
+  d = constraint.make_constraint(m, d)
+  d = smooth.transmission(m, d)
+  d = d.tree_replace({"_impl.actuator_velocity": d._impl.actuator_moment @ d.qvel})
+  d = forward.fwd_actuation(m, d)
+  d = forward.fwd_acceleration(m, d)
+  d = solver.solve(m, d)
+  return forward.euler(m, d)
+
 
 # name: (Physics overrides, the MuJoCo <flag> element's attributes ("": swarmjax's own), drop the
-# actuators, drop the hinge)
+# actuators, drop the hinge, the substep function)
 VARIANTS = {
     "Newton 4/4, eulerdamp on": (dict(solver_iterations=4, ls_iterations=4), 'eulerdamp="enable"',
-                                 False, False),
-    "Newton 4/4": (dict(solver_iterations=4, ls_iterations=4), "", False, False),
-    "Newton 1/1 (default)": ({}, "", False, False),
-    "Newton 1/1, 8 deepest contacts": (dict(max_contacts=8), "", False, False),
-    "Newton 1/1, no warmstart": ({}, 'eulerdamp="disable" warmstart="disable"', False, False),
-    "CG 4/4": (dict(solver="CG", solver_iterations=4, ls_iterations=4), "", False, False),
-    "no actuators (forces applied)": ({}, "", True, False),
-    "no actuators, no hinge (nv = 2n)": ({}, "", True, True),
+                                 False, False, mjx.step),
+    "Newton 4/4": (dict(solver_iterations=4, ls_iterations=4), "", False, False, mjx.step),
+    "Newton 1/1 (default)": ({}, "", False, False, mjx.step),
+    "Newton 1/1, all 65 contacts": (dict(max_contacts=0), "", False, False, mjx.step),
+    "Newton 1/1, no warmstart": ({}, 'eulerdamp="disable" warmstart="disable"', False, False,
+                                 mjx.step),
+    "CG 4/4": (dict(solver="CG", solver_iterations=4, ls_iterations=4), "", False, False,
+               mjx.step),
+    "no actuators (forces applied)": ({}, "", True, False, mjx.step),
+    "no actuators, no hinge (nv = 2n)": ({}, "", True, True, mjx.step),
+    "default, constant mass matrix": ({}, "", False, False, constant_mass_step),
 }
 
 
@@ -54,7 +80,7 @@ def model_xml(setup, params, physics, flags, no_actuators, no_hinge):
   return xml
 
 
-def measure(name, setup, params, pose, batch, substeps, overrides, flags, no_act, no_hinge):
+def measure(name, setup, params, pose, batch, substeps, overrides, flags, no_act, no_hinge, step):
   physics = sj.Physics(**overrides)
   model = mujoco.MjModel.from_xml_string(model_xml(setup, params, physics, flags, no_act,
                                                    no_hinge))
@@ -69,22 +95,27 @@ def measure(name, setup, params, pose, batch, substeps, overrides, flags, no_act
   else:
     ctrl = jnp.array([params.v_max, 0.0, 0.5] * n, data.qpos.dtype)
     data = data.replace(ctrl=jnp.broadcast_to(ctrl, data.ctrl.shape))
-  _, flops, nbytes = compiled_cost(jax.jit(jax.vmap(lambda d: mjx.step(m, d))), data)
+  data = jax.jit(jax.vmap(lambda d: mjx.forward(m, d)))(data)  # the mass matrix, factorised
+  _, flops, nbytes = compiled_cost(jax.jit(jax.vmap(lambda d: step(m, d))), data)
 
-  def many(d):
-    return jax.lax.scan(lambda d, _: (jax.vmap(lambda x: mjx.step(m, x))(d), None), d, None,
+  def many(d, step=step):
+    return jax.lax.scan(lambda d, _: (jax.vmap(lambda x: step(m, x))(d), None), d, None,
                         length=substeps)[0]
 
   run = jax.jit(many).lower(data).compile()
-  jax.block_until_ready(run(data))
+  end = jax.block_until_ready(run(data))
   times = []
   for _ in range(3):
     t0 = time.perf_counter()
     jax.block_until_ready(run(data))
     times.append(time.perf_counter() - t0)
   seconds = min(times) / substeps / batch
+  apart = ""
+  if step is not mjx.step:
+    reference = jax.jit(functools.partial(many, step=mjx.step))(data)
+    apart = f"  positions {float(jnp.abs(end.qpos - reference.qpos).max()):.1e} m from mjx.step's"
   print(f"  {name:34s} nv={model.nv:3d} {seconds * 1e6:9.3f} us {flops / batch / 1e3:9.0f}"
-        f" {nbytes / batch / 1e3:9.0f}", flush=True)
+        f" {nbytes / batch / 1e3:9.0f}{apart}", flush=True)
 
 
 def main(argv=None):
@@ -103,11 +134,11 @@ def main(argv=None):
   print(f"{jax.devices()[0].device_kind}: {args.robots} robots, batch {args.batch}; per "
         "trial and MJX substep:")
   print(f"  {'variant':34s} {'':6s} {'time':>12s} {'kFLOP':>9s} {'KB moved':>9s}")
-  for name, (overrides, flags, no_act, no_hinge) in VARIANTS.items():
+  for name, (overrides, flags, no_act, no_hinge, step) in VARIANTS.items():
     if args.only and name not in args.only:
       continue
     measure(name, setup, params, pose, args.batch, args.substeps, overrides, flags, no_act,
-            no_hinge)
+            no_hinge, step)
 
 
 if __name__ == "__main__":
