@@ -90,9 +90,15 @@ def head_track(trace, lit, trial: int, n: int):
   return head, np.arctan2(pose[..., 1], pose[..., 0])
 
 
+def degrees_turned(a, b):
+  """From bearing ``b`` to bearing ``a`` (radians), in degrees within (-180, 180],
+  counter-clockwise positive."""
+  return np.degrees(np.angle(np.exp(1j * (a - b))))
+
+
 def degrees_apart(a, b):
   """The angle between two bearings (radians), in degrees within [0, 180]."""
-  return np.degrees(abs(np.angle(np.exp(1j * (a - b)))))
+  return abs(degrees_turned(a, b))
 
 
 def head_merges(trace, trial: int, head, bearing, t_control: float):
@@ -121,7 +127,7 @@ def head_shifts(trace, trial: int, head, bearing, n: int, window: int):
     h = anchor[t, i]
     if h >= n or not head[t, h] or t + window >= steps or not head[t:t + window + 1, h].all():
       continue
-    shifts.append(np.degrees(np.angle(np.exp(1j * (bearing[t + window, h] - bearing[t, h])))))
+    shifts.append(degrees_turned(bearing[t + window, h], bearing[t, h]))
   return shifts
 
 
