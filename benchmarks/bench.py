@@ -72,7 +72,8 @@ def bench_one(setup, batch, steps, params, physics, repeats):
                   "solver_iterations": physics.solver_iterations,
                   "ls_iterations": physics.ls_iterations,
                   "max_contacts": physics.max_contacts, "impl": physics.impl,
-                  "contact_margin": physics.contact_margin},
+                  "contact_margin": physics.contact_margin,
+                  "mass_matrix": physics.mass_matrix},
       "batch": batch, "steps": steps, "repeats": repeats, "run_s": run_s, "run_s_all": times,
       "compile_s": compile_s, "trials_per_s": batch / run_s,
       "robot_steps_per_s": batch * steps * setup.n_robots / run_s,
@@ -100,6 +101,8 @@ def main(argv=None):
                       help="m; contacts act from this gap on (Physics.contact_margin)")
   parser.add_argument("--impl", default=sj.Physics().impl, choices=config.MJX_IMPLS,
                       help="MJX implementation (Physics.impl; warp needs warp-lang)")
+  parser.add_argument("--mass-matrix", default=sj.Physics().mass_matrix,
+                      choices=config.MASS_MATRICES, help="Physics.mass_matrix")
   parser.add_argument("--r-init", type=float, default=sj.Params().r_init,
                       help="placement radius (larger swarms need more room)")
   parser.add_argument("--out", default=os.path.join(os.path.dirname(__file__), "..", "results",
@@ -109,7 +112,7 @@ def main(argv=None):
   physics = sj.Physics(timestep=params.t_control / args.substeps, substeps=args.substeps,
                        solver_iterations=args.iterations, ls_iterations=args.ls_iterations,
                        max_contacts=args.max_contacts, impl=args.impl,
-                       contact_margin=args.contact_margin)
+                       contact_margin=args.contact_margin, mass_matrix=args.mass_matrix)
   label = None if args.prey_cm <= 0 else (int(args.prey_cm) if args.prey_cm.is_integer()
                                           else args.prey_cm)
   os.makedirs(args.out, exist_ok=True)
@@ -123,7 +126,8 @@ def main(argv=None):
       name = (f"{stamp}-{result['platform']}-n{n}-{args.strategy}-b{batch}-s{args.steps}"
               f"-sub{args.substeps}-it{args.iterations}"
               + (f"-k{args.max_contacts}" if args.max_contacts else "")
-              + (f"-m{args.contact_margin * 1000:g}mm" if args.contact_margin else "") + ".json")
+              + (f"-m{args.contact_margin * 1000:g}mm" if args.contact_margin else "")
+              + ("-constM" if args.mass_matrix == "constant" else "") + ".json")
       with open(os.path.join(args.out, name), "w") as f:
         json.dump(result, f, indent=1)
       rows.append(result)

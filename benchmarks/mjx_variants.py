@@ -29,24 +29,6 @@ from benchmarks.stages import compiled_cost  # noqa: E402
 from swarmjax import world  # noqa: E402
 from swarmjax.trial import World, place_robots  # noqa: E402
 from swarmjax.world import mujoco, mjx  # noqa: E402
-from mujoco.mjx._src import collision_driver, constraint, forward, smooth, solver  # noqa: E402,I100
-
-
-def constant_mass_step(m, d):
-  """``mjx.step`` (MJX 3.17's stages, Euler) less ``crb``, ``factor_m``, ``com_vel``, ``passive``
-  and ``rne``: every robot's centre of mass lies on its hinge axis, so the mass matrix is the
-  same in every state and the bias forces are zero; ``d`` carries the matrix and its factor from
-  the ``mjx.forward`` before the first substep."""
-  d = smooth.kinematics(m, d)
-  d = smooth.com_pos(m, d)
-  d = collision_driver.collision(m, d)
-  d = constraint.make_constraint(m, d)
-  d = smooth.transmission(m, d)
-  d = d.tree_replace({"_impl.actuator_velocity": d._impl.actuator_moment @ d.qvel})
-  d = forward.fwd_actuation(m, d)
-  d = forward.fwd_acceleration(m, d)
-  d = solver.solve(m, d)
-  return forward.euler(m, d)
 
 
 # name: (Physics overrides, the MuJoCo <flag> element's attributes ("": swarmjax's own), drop the
@@ -63,7 +45,7 @@ VARIANTS = {
                mjx.step),
     "no actuators (forces applied)": ({}, "", True, False, mjx.step),
     "no actuators, no hinge (nv = 2n)": ({}, "", True, True, mjx.step),
-    "default, constant mass matrix": ({}, "", False, False, constant_mass_step),
+    "default, constant mass matrix": ({}, "", False, False, world.constant_mass_step),
 }
 
 

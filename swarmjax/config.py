@@ -196,6 +196,7 @@ V1_PARAM_VALUES = {"v_max": 0.075, "camera_colour_noise": 0.01, "camera_distance
 
 MATMUL_PRECISIONS = ("default", "high", "highest")
 MJX_IMPLS = ("jax", "warp")
+MASS_MATRICES = ("recomputed", "constant")
 
 
 # SPEC section 3: bodies never interpenetrate more than this (m). The physics settings are
@@ -251,9 +252,19 @@ class Physics:
   # ("MJX-Warp") has what it gives.
   impl: str = "jax"
   warp_contact_pool: int = 65_536
+  # The joint-space mass matrix: "recomputed" every substep (MJX's step), or "constant": factored
+  # once when the model is built and the stages that only recompute it (crb, factor_m) and the
+  # bias and passive forces (com_vel, passive, rne) skipped. Exact for this scene up to float32
+  # rounding: every robot's centre of mass lies on its hinge axis, there is no gravity, no
+  # damping and no spring (tests/test_world.py checks it). MJX-JAX only.
+  mass_matrix: str = "recomputed"
 
   def __post_init__(self):
     require(self.impl in MJX_IMPLS, f"impl must be one of {MJX_IMPLS}, got {self.impl!r}")
+    require(self.mass_matrix in MASS_MATRICES,
+            f"mass_matrix must be one of {MASS_MATRICES}, got {self.mass_matrix!r}")
+    require(self.mass_matrix == "recomputed" or self.impl == "jax",
+            f"mass_matrix={self.mass_matrix!r} needs impl='jax', got {self.impl!r}")
     require(isinstance(self.warp_contact_pool, int) and self.warp_contact_pool >= 1,
             f"warp_contact_pool must be an int >= 1, got {self.warp_contact_pool}")
     require(isinstance(self.max_contacts, int) and self.max_contacts >= 0,

@@ -27,6 +27,7 @@ from swarmjax.config import Params, Physics, Setup
 with contextlib.redirect_stdout(io.StringIO()):  # MJX prints when the optional Warp is absent
   import mujoco
   from mujoco import mjx
+  from mujoco.mjx._src import collision_driver, constraint, forward, smooth, solver
 
 N_ACTUATORS_PER_ROBOT = 3  # forward, lateral, yaw
 
@@ -129,7 +130,49 @@ def build_model(setup: Setup, params: Params, physics: Physics):
     rows = physics.max_contacts or len(contact_pairs(mjx_model))
     sizes = dict(naconmax=physics.warp_contact_pool, njmax=rows)
   rest = mjx.make_data(model, device=device, impl=physics.impl, **sizes)
+  if physics.mass_matrix == "constant":
+    rest = with_mass_matrix(model, rest)
   return model, PhysicsModel(model=mjx_model, rest=rest)
+
+
+def mass_matrix(model) -> np.ndarray:
+  """(nv, nv) joint-space mass matrix of ``model`` at ``qpos0``, from MuJoCo C."""
+  data = mujoco.MjData(model)
+  mujoco.mj_forward(model, data)
+  full = np.zeros((model.nv, model.nv))
+  mujoco.mj_fullM(model, data, full)
+  return full
+
+
+def with_mass_matrix(model, rest):
+  """``rest`` carrying the mass matrix and its Cholesky factor (upper, as MJX's dense
+  ``factor_m`` stores it) for ``constant_mass_step``."""
+  full = mass_matrix(model)
+  dtype = rest.qpos.dtype
+  return rest.tree_replace({"_impl.M": jnp.asarray(full, dtype),
+                            "_impl.qLD": jnp.asarray(np.linalg.cholesky(full).T, dtype)})
+
+
+def constant_mass_step(m, d):
+  """``mjx.step`` (MJX 3.17's stages, Euler integrator) less ``crb`` and ``factor_m``, which
+  only recompute the mass matrix, and ``com_vel``, ``passive`` and ``rne``, which only compute
+  bias and passive forces: in this scene every centre of mass lies on its hinge axis and there is
+  no gravity, damping or spring, so the matrix ``d`` carries (``with_mass_matrix``) holds in every
+  state and those forces are zero."""
+  d = smooth.kinematics(m, d)
+  d = smooth.com_pos(m, d)
+  d = collision_driver.collision(m, d)
+  d = constraint.make_constraint(m, d)
+  d = smooth.transmission(m, d)
+  d = d.tree_replace({"_impl.actuator_velocity": d._impl.actuator_moment @ d.qvel})
+  d = forward.fwd_actuation(m, d)
+  d = forward.fwd_acceleration(m, d)
+  d = d.replace(qacc=d.qacc_smooth) if d._impl.efc_J.size == 0 else solver.solve(m, d)
+  return forward.euler(m, d)
+
+
+# Physics.mass_matrix -> the MJX substep function.
+SUBSTEPS = {"recomputed": mjx.step, "constant": constant_mass_step}
 
 
 def contact_pairs(mjx_model) -> np.ndarray:
@@ -176,8 +219,10 @@ def physics_step(mjx_model: PhysicsModel, data, wheels: jax.Array, params: Param
 
   pairs = contact_pairs(mjx_model.model)
 
+  step = SUBSTEPS[physics.mass_matrix]
+
   def substep(data, _):
-    data = mjx.step(mjx_model.model, data)
+    data = step(mjx_model.model, data)
     return data, _min_gap(mjx_model.model, data, pairs)
 
   with jax.default_matmul_precision(physics.matmul_precision):

@@ -154,6 +154,41 @@ def test_unknown_mjx_impl_is_refused():
     Physics(impl="cpp")
 
 
+def test_the_constant_mass_matrix_is_what_mjx_computes_in_any_state():
+  # The premise of Physics.mass_matrix="constant": in any pose and at any velocity MJX's forward
+  # gives the matrix factored once at build time, and no bias or passive force (bias: float32
+  # rounding of the rotations, 2e-8 N here, against drive forces up to 2 N).
+  _, m = world.build_model(Setup(3, "static"), P, Physics(mass_matrix="constant"))
+  rng = np.random.default_rng(0)
+  d = world.initial_data(m, jnp.asarray(rng.uniform(-1, 1, (3, 3)) * [0.8, 0.8, 3], jnp.float32))
+  d = jax.jit(world.mjx.forward)(m.model, d.replace(qvel=jnp.asarray(rng.normal(size=9),
+                                                                      jnp.float32)))
+  np.testing.assert_allclose(np.asarray(d._impl.M), np.asarray(m.rest._impl.M), rtol=1e-6)
+  factor = np.asarray(m.rest._impl.qLD)
+  np.testing.assert_allclose(factor.T @ factor, np.asarray(m.rest._impl.M), rtol=1e-6)
+  assert np.abs(np.asarray(d.qfrc_bias)).max() < 1e-6
+  assert np.abs(np.asarray(d.qfrc_passive)).max() == 0
+
+
+def test_a_constant_mass_matrix_gives_the_recomputed_trajectory():
+  # The collisions of the first test (head-on, into the nest) with the mass matrix factored once:
+  # within float32 rounding of MJX's own step, contacts included.
+  pose = [[0.3, 0.6, 0.0], [0.7, 0.6, np.pi], [0.5, 0.0, np.pi]]
+  wheels = [[1.0, 1.0], [1.0, 0.8], [0.7, 1.0]]
+  recomputed, gaps_recomputed = drive(pose, wheels, 60)
+  constant, gaps_constant = drive(pose, wheels, 60, Physics(mass_matrix="constant"))
+  assert gaps_recomputed.min() < 0
+  np.testing.assert_allclose(np.asarray(constant.qpos), np.asarray(recomputed.qpos), atol=1e-5)
+  np.testing.assert_allclose(gaps_constant, gaps_recomputed, atol=1e-5)
+
+
+def test_mass_matrix_is_refused_unless_known_and_under_mjx_jax():
+  with pytest.raises(ValueError, match="mass_matrix must be one of"):
+    Physics(mass_matrix="diagonal")
+  with pytest.raises(ValueError, match="needs impl='jax'"):
+    Physics(mass_matrix="constant", impl="warp")
+
+
 def _pushed_pairs_gap(physics, trials=4, steps=30):
   """Smallest gap per trial of ``trials`` pairs of robots driven into each other."""
   _, m = world.build_model(Setup(2, "static"), P, physics)
