@@ -26,7 +26,6 @@ import numpy as np  # noqa: E402
 
 import swarmjax as sj  # noqa: E402
 from swarmjax import metrics, trial, world  # noqa: E402
-from swarmjax.world import mjx  # noqa: E402
 from swarmjax.config import Model  # noqa: E402
 from swarmjax.controller import initial_controller  # noqa: E402
 from swarmjax.knobs import as_jax, knobs  # noqa: E402
@@ -73,6 +72,8 @@ def main(argv=None):
   parser.add_argument("--solver", default=sj.Physics().solver, choices=("Newton", "CG"))
   parser.add_argument("--iterations", type=int, default=sj.Physics().solver_iterations)
   parser.add_argument("--ls-iterations", type=int, default=sj.Physics().ls_iterations)
+  parser.add_argument("--mass-matrix", default=sj.Physics().mass_matrix,
+                      choices=sj.config.MASS_MATRICES, help="Physics.mass_matrix")
   parser.add_argument("--peak-gbs", type=float, default=3350.0,
                       help="card's memory bandwidth in GB/s for the floor estimate (H100 SXM: "
                            "3350, H200: 4800)")
@@ -82,7 +83,7 @@ def main(argv=None):
   params = sj.Params(r_init=args.r_init)
   physics = sj.Physics(timestep=params.t_control / args.substeps, substeps=args.substeps,
                        solver=args.solver, solver_iterations=args.iterations,
-                       ls_iterations=args.ls_iterations)
+                       ls_iterations=args.ls_iterations, mass_matrix=args.mass_matrix)
   prey = None if args.prey_cm <= 0 else params.prey_distance_for_label(args.prey_cm)
   setup = sj.Setup(args.robots, "moving", prey)
   w, mjx_model, keys, pose, ctrl, carry, k = batch_start(setup, params, physics, args.batch)
@@ -109,7 +110,8 @@ def main(argv=None):
   stages = {
       "camera only": (jax.vmap(cam), (pose, ctrl)),
       "camera + control": (jax.vmap(ctl), (pose, ctrl, keys, k)),
-      "one MJX substep": (jax.vmap(mjx.step, in_axes=(None, 0)), (mjx_model.model, data)),
+      "one MJX substep": (jax.vmap(world.SUBSTEPS[physics.mass_matrix], in_axes=(None, 0)),
+                          (mjx_model.model, data)),
       f"physics ({physics.substeps} substeps)": (jax.vmap(phys, in_axes=(None, 0, 0)),
                                                 (mjx_model, data, wheels)),
       "camera + connectivity": (jax.vmap(links), (pose, ctrl)),
@@ -117,7 +119,8 @@ def main(argv=None):
   }
   device = jax.devices()[0].device_kind
   print(f"{device}: {args.robots} robots, batch {args.batch}, {physics.substeps} substeps, "
-        f"{physics.solver} {physics.solver_iterations}/{physics.ls_iterations} iterations; "
+        f"{physics.solver} {physics.solver_iterations}/{physics.ls_iterations} iterations, "
+        f"mass matrix {physics.mass_matrix}; "
         "per trial (XLA cost estimates count a loop body once):")
   print(f"  {'stage':24s} {'time':>10s} {'GFLOP/s':>9s} {'MFLOP':>8s} {'KB moved':>9s} "
         f"{'GB/s':>7s} {'floor':>9s}")
