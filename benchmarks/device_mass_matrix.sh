@@ -1,0 +1,27 @@
+#!/usr/bin/env bash
+# One device call for issue 16's constant-mass lever (Physics.mass_matrix="constant") against the
+# default in the same call: the rollout's rate at STEPS (10 robots, goal search, batch 8,192), one
+# MJX substep of each (mjx_variants.py), the written-in-advance equivalence rule
+# (benchmarks/equivalence.py) and the lever's kernels per control step. Most important first;
+# each piece runs only while BUDGET seconds (from this script's start) leave it room, so a call
+# that began with other work still ends inside its limit. Everything lands in $OUT.
+# Usage (on the device, after benchmarks/device_setup.sh):
+#   bash benchmarks/device_mass_matrix.sh [BUDGET] [STEPS]   (defaults 300, 3000)
+BUDGET=${1:-300}
+STEPS=${2:-3000}
+mkdir -p "$OUT/bench"
+piece() {  # piece SECONDS_NEEDED COMMAND...: runs it if that many seconds are left
+  local need=$1; shift
+  local left=$((BUDGET - SECONDS))
+  if [ "$left" -lt "$need" ]; then echo "== skipped (${left} s left): $*" | tee -a "$OUT/speed.log"; return; fi
+  echo "== $*" | tee -a "$OUT/speed.log"
+  timeout "$left" "$@" 2>&1 | grep -v -i warp | tee -a "$OUT/speed.log"
+}
+B="python3 benchmarks/bench.py --out $OUT/bench --batch 8192 --steps $STEPS"
+piece 60 $B
+piece 60 $B --mass-matrix constant
+piece 45 python3 benchmarks/mjx_variants.py --batch 8192 --substeps 20 --only \
+  "Newton 1/1 (default)" "default, constant mass matrix"
+piece 90 python3 benchmarks/equivalence.py --physics mass_matrix=constant --seeds 500 --out "$OUT/bench"
+piece 30 python3 benchmarks/kernel_count.py --batch 1024 --physics mass_matrix=constant \
+  --out "$OUT/bench/kernels-constM.json"
