@@ -156,12 +156,26 @@ class CalibrationConfig:
         "params": dataclasses.asdict(self.params), "physics": dataclasses.asdict(self.physics)}))
 
 
+def _with_defaults(record: dict) -> dict:
+  """``record`` (a manifest, its config under "config" or at the top) with the ``Physics`` and
+  ``Model`` fields it predates filled in at their defaults, which keep the behaviour of the code
+  that wrote it: a folder written before a field existed resumes rather than being refused."""
+  physics, model = (json.loads(json.dumps(dataclasses.asdict(d))) for d in (Physics(), Model()))
+  config = dict(record.get("config", record))
+  if "physics" in config:
+    config["physics"] = {**physics, **config["physics"]}
+  if "variants" in config:
+    config["variants"] = [{**v, "model": {**model, **v["model"]}} for v in config["variants"]]
+  return {**record, "config": config} if "config" in record else config
+
+
 def _own_folder(manifest: str, record: dict) -> None:
   """Claims a folder for ``record`` through its manifest: writes it the first time, and refuses
   a folder whose manifest records anything else (its chunks would not be this run's)."""
   if os.path.exists(manifest):
     with open(manifest) as f:
-      require(json.load(f) == record, f"{os.path.dirname(manifest)!r} holds a calibration with "
+      require(_with_defaults(json.load(f)) == _with_defaults(record),
+              f"{os.path.dirname(manifest)!r} holds a calibration with "
               f"another config ({os.path.basename(manifest)}); use another folder")
   else:
     write_json(record, manifest)

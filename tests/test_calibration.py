@@ -1,6 +1,7 @@
 """The calibration scorer on synthetic grids (every claim holds on an ideal one, and each
 perturbation breaks the claim it aims at), and the runner's resume and refusal."""
 
+import json
 import math
 import os
 import subprocess
@@ -10,7 +11,7 @@ import pandas as pd
 import pytest
 
 from swarmjax import calibration as cal
-from swarmjax.config import GRID_PROBABILITIES, Model
+from swarmjax.config import GRID_PROBABILITIES, Model, Physics
 
 RANGES = {("static", 5): (70, 160), ("aligning", 5): (90, 210), ("moving", 5): (90, 210),
           ("static", 10): (105, 275), ("aligning", 10): (160, 390), ("moving", 10): (160, 420)}
@@ -186,6 +187,24 @@ def test_goal_table_reports_the_best_cell_the_held_out_best_and_the_grid_mean():
   assert row.grid_mean == 5 / 64
   # chosen on the even seeds (the lucky cell), read on the odd ones: it never succeeds there
   assert row.held_out == 0.0 and row.held_out_n == 2
+
+
+def test_a_folder_recorded_before_a_physics_or_model_field_existed_is_claimed_at_its_default(
+    tmp_path):
+  config = cal.CalibrationConfig(variants=(cal.defaults_variant(),), seeds=(0, 1), steps=10)
+  old = config.to_json()
+  del old["physics"]["mass_matrix"]
+  del old["variants"][0]["model"]["merge_distance"]
+  manifest = str(tmp_path / "calibration.json")
+  with open(manifest, "w") as f:
+    json.dump({"config": old}, f)
+  cal._own_folder(manifest, {"config": config.to_json()})  # the defaults: what that code ran
+  for changed in (cal.CalibrationConfig(variants=config.variants, seeds=(0, 1), steps=10,
+                                        physics=Physics(mass_matrix="constant")),
+                  cal.CalibrationConfig(variants=(cal.Variant("defaults", Model(
+                      merge_distance="perceived")),), seeds=(0, 1), steps=10)):
+    with pytest.raises(ValueError, match="another config"):
+      cal._own_folder(manifest, {"config": changed.to_json()})
 
 
 def test_a_goal_folder_is_claimed_by_its_record_and_its_table_reads_the_horizon_there(tmp_path):
