@@ -127,7 +127,8 @@ def main(argv=None):
               f"-sub{args.substeps}-it{args.iterations}"
               + (f"-k{args.max_contacts}" if args.max_contacts else "")
               + (f"-m{args.contact_margin * 1000:g}mm" if args.contact_margin else "")
-              + ("-constM" if args.mass_matrix == "constant" else "") + ".json")
+              + {"recomputed": "", "constant": "-constM", "diagonal": "-diagM"}[args.mass_matrix]
+              + ".json")
       with open(os.path.join(args.out, name), "w") as f:
         json.dump(result, f, indent=1)
       rows.append(result)

@@ -46,6 +46,7 @@ VARIANTS = {
     "no actuators (forces applied)": ({}, "", True, False, mjx.step),
     "no actuators, no hinge (nv = 2n)": ({}, "", True, True, mjx.step),
     "default, constant mass matrix": ({}, "", False, False, world.constant_mass_step),
+    "default, diagonal mass matrix": ({}, "", False, False, world.diagonal_mass_step),
 }
 
 

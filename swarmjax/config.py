@@ -196,7 +196,7 @@ V1_PARAM_VALUES = {"v_max": 0.075, "camera_colour_noise": 0.01, "camera_distance
 
 MATMUL_PRECISIONS = ("default", "high", "highest")
 MJX_IMPLS = ("jax", "warp")
-MASS_MATRICES = ("recomputed", "constant")
+MASS_MATRICES = ("recomputed", "constant", "diagonal")
 
 
 # SPEC section 3: bodies never interpenetrate more than this (m). The physics settings are
@@ -256,7 +256,10 @@ class Physics:
   # once when the model is built and the stages that only recompute it (crb, factor_m) and the
   # bias and passive forces (com_vel, passive, rne) skipped. Exact for this scene up to float32
   # rounding: every robot's centre of mass lies on its hinge axis, there is no gravity, no
-  # damping and no spring (tests/test_world.py checks it). MJX-JAX only.
+  # damping and no spring (tests/test_world.py checks it). "diagonal": constant, and since the
+  # matrix is diagonal here (refused otherwise) the smooth acceleration is a division and the
+  # Newton step solves through the contact rows (rows x rows, not nv x nv; no library
+  # factorisation). MJX-JAX, Euler; "diagonal" also Newton.
   mass_matrix: str = "recomputed"
 
   def __post_init__(self):
@@ -265,6 +268,10 @@ class Physics:
             f"mass_matrix must be one of {MASS_MATRICES}, got {self.mass_matrix!r}")
     require(self.mass_matrix == "recomputed" or self.impl == "jax",
             f"mass_matrix={self.mass_matrix!r} needs impl='jax', got {self.impl!r}")
+    require(self.mass_matrix == "recomputed" or self.integrator == "Euler",
+            f"mass_matrix={self.mass_matrix!r} needs integrator='Euler', got {self.integrator!r}")
+    require(self.mass_matrix != "diagonal" or self.solver == "Newton",
+            f"mass_matrix='diagonal' needs solver='Newton', got {self.solver!r}")
     require(isinstance(self.warp_contact_pool, int) and self.warp_contact_pool >= 1,
             f"warp_contact_pool must be an int >= 1, got {self.warp_contact_pool}")
     require(isinstance(self.max_contacts, int) and self.max_contacts >= 0,

@@ -27,7 +27,7 @@ from swarmjax.config import Params, Physics, Setup
 with contextlib.redirect_stdout(io.StringIO()):  # MJX prints when the optional Warp is absent
   import mujoco
   from mujoco import mjx
-  from mujoco.mjx._src import collision_driver, constraint, forward, smooth, solver
+  from mujoco.mjx._src import collision_driver, constraint, forward, smooth, solver, support
 
 N_ACTUATORS_PER_ROBOT = 3  # forward, lateral, yaw
 
@@ -130,7 +130,9 @@ def build_model(setup: Setup, params: Params, physics: Physics):
     rows = physics.max_contacts or len(contact_pairs(mjx_model))
     sizes = dict(naconmax=physics.warp_contact_pool, njmax=rows)
   rest = mjx.make_data(model, device=device, impl=physics.impl, **sizes)
-  if physics.mass_matrix == "constant":
+  if physics.mass_matrix == "diagonal":
+    check_diagonal_mass(model)
+  if physics.mass_matrix != "recomputed":
     rest = with_mass_matrix(model, rest)
   return model, PhysicsModel(model=mjx_model, rest=rest)
 
@@ -171,8 +173,98 @@ def constant_mass_step(m, d):
   return forward.euler(m, d)
 
 
+def check_diagonal_mass(model) -> None:
+  """Refuses a model whose mass matrix is not diagonal or that has joint damping: what
+  ``diagonal_mass_step`` assumes (each robot's slide and hinge axes are the body's principal axes,
+  and there are no damping terms for the Euler integrator to treat implicitly)."""
+  full = mass_matrix(model)
+  if np.count_nonzero(full - np.diag(np.diag(full))) or np.any(model.dof_damping):
+    raise ValueError("Physics.mass_matrix='diagonal' needs a diagonal mass matrix and no joint "
+                     "damping; this model has neither guarantee")
+
+
+def _cholesky_solve(s, b):
+  """``s^-1 b`` for a small symmetric positive definite ``s`` (n, n) and ``b`` (n,), unrolled
+  over the n columns as elementwise updates: under ``vmap`` each column is a few fused
+  kernels instead of a library call for every matrix of the batch."""
+  n = s.shape[-1]
+  rows = jnp.arange(n)
+  columns = []
+  for j in range(n):  # right-looking: take column j, subtract its outer product
+    column = jnp.where(rows >= j, s[:, j] / jnp.sqrt(s[j, j]), 0.0)
+    s = s - jnp.outer(column, column)
+    columns.append(column)
+  lower = jnp.stack(columns, axis=1)
+  y = jnp.zeros_like(b)
+  for j in range(n):  # lower y = b
+    y = y.at[j].set((b[j] - lower[j] @ y) / lower[j, j])
+  x = jnp.zeros_like(b)
+  for j in reversed(range(n)):  # lower^T x = y
+    x = x.at[j].set((y[j] - lower[:, j] @ x) / lower[j, j])
+  return x
+
+
+def _woodbury_gradient(m, d, ctx):
+  """MJX's ``_update_gradient`` for Newton with a diagonal mass matrix ``M``: the Hessian is
+  ``M + A^T A`` with ``A = sqrt(D * active) J`` (rows: constraints), so its inverse applied to the
+  gradient needs one (rows x rows) solve, ``I + A M^-1 A^T``, instead of an (nv x nv) one."""
+  grad = ctx.Ma - d.qfrc_smooth - ctx.qfrc_constraint
+  m_inv = 1.0 / jnp.diagonal(d._impl.M)
+  rows = d._impl.efc_J * jnp.sqrt(d._impl.efc_D * ctx.active)[:, None]
+  scaled = rows * m_inv
+  small = jnp.eye(rows.shape[0], dtype=rows.dtype) + scaled @ rows.T
+  mgrad = m_inv * grad - scaled.T @ _cholesky_solve(small, scaled @ grad)
+  return ctx.replace(grad=grad, Mgrad=mgrad)
+
+
+def _diagonal_newton_solve(m, d):
+  """MJX 3.17's ``solver.solve`` (Newton, warm start, its line search and constraint update)
+  with ``_woodbury_gradient`` for its gradient step."""
+
+  def with_gradient(ctx):
+    ctx = _woodbury_gradient(m, d, ctx)
+    return ctx.replace(search=-ctx.Mgrad)
+
+  def cond(ctx):
+    improvement = solver._rescale(m, d, ctx.prev_cost - ctx.cost)
+    gradient = solver._rescale(m, d, jnp.linalg.norm(ctx.grad))
+    done = (ctx.solver_niter >= m.opt.iterations) | (improvement < m.opt.tolerance)
+    return ~(done | (gradient < m.opt.tolerance))
+
+  def body(ctx):
+    ctx = solver._update_constraint(m, d, solver._linesearch(m, d, ctx))
+    return with_gradient(ctx).replace(solver_niter=ctx.solver_niter + 1)
+
+  warm = solver.Context.create(m, d.replace(qacc=d.qacc_warmstart), grad=False)
+  smooth_ = solver.Context.create(m, d.replace(qacc=d.qacc_smooth), grad=False)
+  d = d.replace(qacc=jnp.where(warm.cost < smooth_.cost, d.qacc_warmstart, d.qacc_smooth))
+  ctx = with_gradient(solver.Context.create(m, d, grad=False))
+  ctx = body(ctx) if m.opt.iterations == 1 else jax.lax.while_loop(cond, body, ctx)
+  return d.tree_replace({"qfrc_constraint": ctx.qfrc_constraint, "qacc": ctx.qacc,
+                         "_impl.efc_force": ctx.efc_force})
+
+
+def diagonal_mass_step(m, d):
+  """``constant_mass_step`` for a diagonal mass matrix (``check_diagonal_mass``): the smooth
+  acceleration is a division, the Newton step's linear solve goes through the contact rows
+  (``_woodbury_gradient``), and the Euler step adds ``dt * qacc`` without refactoring ``M`` for
+  damping, which is zero. Equal to MJX's step up to float32 rounding (tests/test_world.py)."""
+  d = smooth.kinematics(m, d)
+  d = smooth.com_pos(m, d)
+  d = collision_driver.collision(m, d)
+  d = constraint.make_constraint(m, d)
+  d = smooth.transmission(m, d)
+  d = d.tree_replace({"_impl.actuator_velocity": d._impl.actuator_moment @ d.qvel})
+  d = forward.fwd_actuation(m, d)
+  qfrc_smooth = d.qfrc_actuator + d.qfrc_applied + support.xfrc_accumulate(m, d)
+  d = d.replace(qfrc_smooth=qfrc_smooth, qacc_smooth=qfrc_smooth / jnp.diagonal(d._impl.M))
+  d = d.replace(qacc=d.qacc_smooth) if d._impl.efc_J.size == 0 else _diagonal_newton_solve(m, d)
+  return forward._advance(m, d, d.act_dot, d.qacc)
+
+
 # Physics.mass_matrix -> the MJX substep function.
-SUBSTEPS = {"recomputed": mjx.step, "constant": constant_mass_step}
+SUBSTEPS = {"recomputed": mjx.step, "constant": constant_mass_step,
+            "diagonal": diagonal_mass_step}
 
 
 def contact_pairs(mjx_model) -> np.ndarray:
