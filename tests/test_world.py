@@ -182,11 +182,51 @@ def test_a_constant_mass_matrix_gives_the_recomputed_trajectory():
   np.testing.assert_allclose(gaps_constant, gaps_recomputed, atol=1e-5)
 
 
+def test_a_diagonal_mass_matrix_gives_the_recomputed_trajectory():
+  # The same collisions with the diagonal matrix's step (division, Woodbury through the contact
+  # rows, no damping refactorisation), at one and two Newton iterations.
+  pose = [[0.3, 0.6, 0.0], [0.7, 0.6, np.pi], [0.5, 0.0, np.pi]]
+  wheels = [[1.0, 1.0], [1.0, 0.8], [0.7, 1.0]]
+  for iterations in (1, 2):
+    recomputed, gaps_recomputed = drive(pose, wheels, 60, Physics(solver_iterations=iterations))
+    diagonal, gaps_diagonal = drive(pose, wheels, 60, Physics(solver_iterations=iterations,
+                                                               mass_matrix="diagonal"))
+    assert gaps_recomputed.min() < 0
+    np.testing.assert_allclose(np.asarray(diagonal.qpos), np.asarray(recomputed.qpos), atol=1e-5)
+    np.testing.assert_allclose(gaps_diagonal, gaps_recomputed, atol=1e-5)
+
+
+def test_the_unrolled_cholesky_solve_solves():
+  rng = np.random.default_rng(3)
+  for n in (1, 3, 8):
+    a = rng.normal(size=(n, n))
+    s = np.eye(n) + a @ a.T * rng.uniform(0, 50)
+    b = rng.normal(size=n)
+    np.testing.assert_allclose(np.asarray(world._cholesky_solve(jnp.asarray(s), jnp.asarray(b))),
+                               np.linalg.solve(s, b), rtol=1e-4, atol=1e-5)
+
+
+def test_a_mass_matrix_that_is_not_diagonal_is_refused():
+  base = ('<mujoco><worldbody><body><joint type="slide" axis="1 0 0"/><joint type="hinge" '
+          'axis="0 0 1"{}/><geom type="sphere" size="0.05" pos="{}"/></body></worldbody>'
+          '</mujoco>')
+  world.check_diagonal_mass(world.mujoco.MjModel.from_xml_string(base.format("", "0 0 0")))
+  off_axis = world.mujoco.MjModel.from_xml_string(base.format("", "0 0.1 0"))
+  damped = world.mujoco.MjModel.from_xml_string(base.format(' damping="0.1"', "0 0 0"))
+  for model in (off_axis, damped):
+    with pytest.raises(ValueError, match="diagonal mass matrix and no joint damping"):
+      world.check_diagonal_mass(model)
+
+
 def test_mass_matrix_is_refused_unless_known_and_under_mjx_jax():
   with pytest.raises(ValueError, match="mass_matrix must be one of"):
-    Physics(mass_matrix="diagonal")
+    Physics(mass_matrix="sparse")
   with pytest.raises(ValueError, match="needs impl='jax'"):
     Physics(mass_matrix="constant", impl="warp")
+  with pytest.raises(ValueError, match="needs integrator='Euler'"):
+    Physics(mass_matrix="diagonal", integrator="implicitfast")
+  with pytest.raises(ValueError, match="needs solver='Newton'"):
+    Physics(mass_matrix="diagonal", solver="CG")
 
 
 def _pushed_pairs_gap(physics, trials=4, steps=30):
