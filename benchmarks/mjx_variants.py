@@ -47,6 +47,8 @@ VARIANTS = {
     "no actuators, no hinge (nv = 2n)": ({}, "", True, True, mjx.step),
     "default, constant mass matrix": ({}, "", False, False, world.constant_mass_step),
     "default, diagonal mass matrix": ({}, "", False, False, world.diagonal_mass_step),
+    "diagonal, planar transmission": ({}, "", False, False, functools.partial(
+        world.diagonal_mass_step, transmission=world.planar_transmission)),
 }
 
 

@@ -74,6 +74,8 @@ def main(argv=None):
   parser.add_argument("--ls-iterations", type=int, default=sj.Physics().ls_iterations)
   parser.add_argument("--mass-matrix", default=sj.Physics().mass_matrix,
                       choices=sj.config.MASS_MATRICES, help="Physics.mass_matrix")
+  parser.add_argument("--transmission", default=sj.Physics().transmission,
+                      choices=sj.config.TRANSMISSIONS, help="Physics.transmission")
   parser.add_argument("--peak-gbs", type=float, default=3350.0,
                       help="card's memory bandwidth in GB/s for the floor estimate (H100 SXM: "
                            "3350, H200: 4800)")
@@ -83,7 +85,8 @@ def main(argv=None):
   params = sj.Params(r_init=args.r_init)
   physics = sj.Physics(timestep=params.t_control / args.substeps, substeps=args.substeps,
                        solver=args.solver, solver_iterations=args.iterations,
-                       ls_iterations=args.ls_iterations, mass_matrix=args.mass_matrix)
+                       ls_iterations=args.ls_iterations, mass_matrix=args.mass_matrix,
+                       transmission=args.transmission)
   prey = None if args.prey_cm <= 0 else params.prey_distance_for_label(args.prey_cm)
   setup = sj.Setup(args.robots, "moving", prey)
   w, mjx_model, keys, pose, ctrl, carry, k = batch_start(setup, params, physics, args.batch)
@@ -110,7 +113,7 @@ def main(argv=None):
   stages = {
       "camera only": (jax.vmap(cam), (pose, ctrl)),
       "camera + control": (jax.vmap(ctl), (pose, ctrl, keys, k)),
-      "one MJX substep": (jax.vmap(world.SUBSTEPS[physics.mass_matrix], in_axes=(None, 0)),
+      "one MJX substep": (jax.vmap(world.substep_function(physics), in_axes=(None, 0)),
                           (mjx_model.model, data)),
       f"physics ({physics.substeps} substeps)": (jax.vmap(phys, in_axes=(None, 0, 0)),
                                                 (mjx_model, data, wheels)),

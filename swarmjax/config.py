@@ -197,6 +197,7 @@ V1_PARAM_VALUES = {"v_max": 0.075, "camera_colour_noise": 0.01, "camera_distance
 MATMUL_PRECISIONS = ("default", "high", "highest")
 MJX_IMPLS = ("jax", "warp")
 MASS_MATRICES = ("recomputed", "constant", "diagonal")
+TRANSMISSIONS = ("mjx", "planar")
 
 
 # SPEC section 3: bodies never interpenetrate more than this (m). The physics settings are
@@ -261,6 +262,10 @@ class Physics:
   # Newton step solves through the contact rows (rows x rows, not nv x nv; no library
   # factorisation). MJX-JAX, Euler; "diagonal" also Newton.
   mass_matrix: str = "recomputed"
+  # The actuators' transmission stage: "mjx" (MJX's site Jacobians, gathered every substep) or
+  # "planar" (the same moments in closed form, a rotation by each robot's heading; exact for
+  # this scene's drive). "planar" needs a mass_matrix other than "recomputed" (MJX's own step).
+  transmission: str = "mjx"
 
   def __post_init__(self):
     require(self.impl in MJX_IMPLS, f"impl must be one of {MJX_IMPLS}, got {self.impl!r}")
@@ -270,6 +275,10 @@ class Physics:
             f"mass_matrix={self.mass_matrix!r} needs impl='jax', got {self.impl!r}")
     require(self.mass_matrix == "recomputed" or self.integrator == "Euler",
             f"mass_matrix={self.mass_matrix!r} needs integrator='Euler', got {self.integrator!r}")
+    require(self.transmission in TRANSMISSIONS,
+            f"transmission must be one of {TRANSMISSIONS}, got {self.transmission!r}")
+    require(self.transmission == "mjx" or self.mass_matrix != "recomputed",
+            f"transmission={self.transmission!r} needs mass_matrix 'constant' or 'diagonal'")
     require(self.mass_matrix != "diagonal" or self.solver == "Newton",
             f"mass_matrix='diagonal' needs solver='Newton', got {self.solver!r}")
     require(isinstance(self.warp_contact_pool, int) and self.warp_contact_pool >= 1,

@@ -15,6 +15,7 @@ contact yields.
 
 import contextlib
 import dataclasses
+import functools
 import io
 from typing import Any
 
@@ -155,7 +156,24 @@ def with_mass_matrix(model, rest):
                             "_impl.qLD": jnp.asarray(np.linalg.cholesky(full).T, dtype)})
 
 
-def constant_mass_step(m, d):
+def planar_transmission(m, d):
+  """``smooth.transmission`` for this scene's drive, in closed form: robot i's three actuators
+  (forward, lateral, yaw; ``build_mjcf``) act on its dofs (x, y, heading) through the rotation
+  by its heading, since each drive site sits on its body's hinge axis with the body's frame;
+  lengths are 0 (no reference site). Equal to MJX's gathers of site Jacobians
+  (tests/test_world.py)."""
+  heading = d.qpos[2::N_ACTUATORS_PER_ROBOT]
+  c, s = jnp.cos(heading), jnp.sin(heading)
+  zero, one = jnp.zeros_like(c), jnp.ones_like(c)
+  blocks = jnp.stack([jnp.stack([c, s, zero], -1), jnp.stack([-s, c, zero], -1),
+                      jnp.stack([zero, zero, one], -1)], 1)  # (n, actuator, dof)
+  n = heading.shape[0]
+  moment = blocks[:, :, None, :] * jnp.eye(n, dtype=c.dtype)[:, None, :, None]
+  return d.tree_replace({"actuator_length": jnp.zeros(m.nu, c.dtype),
+                         "_impl.actuator_moment": moment.reshape(m.nu, m.nv)})
+
+
+def constant_mass_step(m, d, transmission=smooth.transmission):
   """``mjx.step`` (MJX 3.17's stages, Euler integrator) less ``crb`` and ``factor_m``, which
   only recompute the mass matrix, and ``com_vel``, ``passive`` and ``rne``, which only compute
   bias and passive forces: in this scene every centre of mass lies on its hinge axis and there is
@@ -165,7 +183,7 @@ def constant_mass_step(m, d):
   d = smooth.com_pos(m, d)
   d = collision_driver.collision(m, d)
   d = constraint.make_constraint(m, d)
-  d = smooth.transmission(m, d)
+  d = transmission(m, d)
   d = d.tree_replace({"_impl.actuator_velocity": d._impl.actuator_moment @ d.qvel})
   d = forward.fwd_actuation(m, d)
   d = forward.fwd_acceleration(m, d)
@@ -244,7 +262,7 @@ def _diagonal_newton_solve(m, d):
                          "_impl.efc_force": ctx.efc_force})
 
 
-def diagonal_mass_step(m, d):
+def diagonal_mass_step(m, d, transmission=smooth.transmission):
   """``constant_mass_step`` for a diagonal mass matrix (``check_diagonal_mass``): the smooth
   acceleration is a division, the Newton step's linear solve goes through the contact rows
   (``_woodbury_gradient``), and the Euler step adds ``dt * qacc`` without refactoring ``M`` for
@@ -253,7 +271,7 @@ def diagonal_mass_step(m, d):
   d = smooth.com_pos(m, d)
   d = collision_driver.collision(m, d)
   d = constraint.make_constraint(m, d)
-  d = smooth.transmission(m, d)
+  d = transmission(m, d)
   d = d.tree_replace({"_impl.actuator_velocity": d._impl.actuator_moment @ d.qvel})
   d = forward.fwd_actuation(m, d)
   qfrc_smooth = d.qfrc_actuator + d.qfrc_applied + support.xfrc_accumulate(m, d)
@@ -262,9 +280,19 @@ def diagonal_mass_step(m, d):
   return forward._advance(m, d, d.act_dot, d.qacc)
 
 
-# Physics.mass_matrix -> the MJX substep function.
+# Physics.mass_matrix -> the MJX substep function; Physics.transmission -> its transmission stage
+# (MJX's own step keeps its own).
 SUBSTEPS = {"recomputed": mjx.step, "constant": constant_mass_step,
             "diagonal": diagonal_mass_step}
+TRANSMISSIONS = {"mjx": smooth.transmission, "planar": planar_transmission}
+
+
+def substep_function(physics: Physics):
+  """The substep ``(mjx_model, data) -> data`` that ``physics`` selects."""
+  if physics.mass_matrix == "recomputed":
+    return mjx.step
+  return functools.partial(SUBSTEPS[physics.mass_matrix],
+                           transmission=TRANSMISSIONS[physics.transmission])
 
 
 def contact_pairs(mjx_model) -> np.ndarray:
@@ -311,7 +339,7 @@ def physics_step(mjx_model: PhysicsModel, data, wheels: jax.Array, params: Param
 
   pairs = contact_pairs(mjx_model.model)
 
-  step = SUBSTEPS[physics.mass_matrix]
+  step = substep_function(physics)
 
   def substep(data, _):
     data = step(mjx_model.model, data)
