@@ -2,7 +2,7 @@
 
     python benchmarks/kernel_count.py --robots 10 --batch 8192
 
-Compiles the rollout's own step (``trial.step``, vmapped over a batch) and one MJX substep,
+Compiles the rollout's own step (``trial.step``, vmapped over a batch) and one substep,
 then walks XLA's optimised HLO: every top-level instruction of a computation that is not
 bookkeeping (parameter, constant, tuple, get-tuple-element, bitcast) is one kernel launch on
 the GPU (a fusion, a library call, a copy, a sort); a while loop counts its body and condition
@@ -27,7 +27,7 @@ import swarmjax as sj  # noqa: E402
 from benchmarks.stages import batch_start  # noqa: E402
 from swarmjax import trial  # noqa: E402
 from swarmjax.cli import physics_overrides  # noqa: E402
-from swarmjax.world import mjx  # noqa: E402
+from swarmjax import world  # noqa: E402
 
 NOT_KERNELS = {"parameter", "constant", "tuple", "get-tuple-element", "bitcast", "after-all",
                "partition-id", "replica-id", "opt-barrier", "add-dependency", "domain"}
@@ -124,9 +124,9 @@ def main(argv=None):
     w, mjx_model, keys, _, _, carry, k = batch_start(setup, params, physics, args.batch)
     step = jax.vmap(lambda c, key, kn: trial.step(c, jnp.int32(0), mjx_model, key, kn, w,
                                                   False)[0])
-    substep = jax.vmap(lambda d: mjx.step(mjx_model.model, d))
+    substep = jax.vmap(lambda d, f=world.substep_function(physics): f(mjx_model.model, d))
     for stage, fn, fargs in (("control step", step, (carry, keys, k)),
-                             ("one MJX substep", substep, (carry.data,))):
+                             ("one substep", substep, (carry.data,))):
       ops, unknown = kernels(fn, *fargs)
       top = ", ".join(f"{op} {n}" for op, n in ops.most_common(6))
       flag = f"; {len(unknown)} loop(s) without a known trip count, counted once" if unknown else ""
