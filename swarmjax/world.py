@@ -28,7 +28,7 @@ from swarmjax.config import Params, Physics, Setup
 with contextlib.redirect_stdout(io.StringIO()):  # MJX prints when the optional Warp is absent
   import mujoco
   from mujoco import mjx
-  from mujoco.mjx._src import collision_driver, constraint, forward, smooth, solver, support
+  from mujoco.mjx._src import collision_driver, constraint, forward, smooth, solver
 
 N_ACTUATORS_PER_ROBOT = 3  # forward, lateral, yaw
 
@@ -264,7 +264,8 @@ def _diagonal_newton_solve(m, d):
 
 def diagonal_mass_step(m, d, transmission=smooth.transmission):
   """``constant_mass_step`` for a diagonal mass matrix (``check_diagonal_mass``): the smooth
-  acceleration is a division, the Newton step's linear solve goes through the contact rows
+  acceleration is a division (of the actuators' and applied joint forces: swarmjax never sets
+  ``xfrc_applied``), the Newton step's linear solve goes through the contact rows
   (``_woodbury_gradient``), and the Euler step adds ``dt * qacc`` without refactoring ``M`` for
   damping, which is zero. Equal to MJX's step up to float32 rounding (tests/test_world.py)."""
   d = smooth.kinematics(m, d)
@@ -274,7 +275,7 @@ def diagonal_mass_step(m, d, transmission=smooth.transmission):
   d = transmission(m, d)
   d = d.tree_replace({"_impl.actuator_velocity": d._impl.actuator_moment @ d.qvel})
   d = forward.fwd_actuation(m, d)
-  qfrc_smooth = d.qfrc_actuator + d.qfrc_applied + support.xfrc_accumulate(m, d)
+  qfrc_smooth = d.qfrc_actuator + d.qfrc_applied  # no Cartesian force is applied in this scene
   d = d.replace(qfrc_smooth=qfrc_smooth, qacc_smooth=qfrc_smooth / jnp.diagonal(d._impl.M))
   d = d.replace(qacc=d.qacc_smooth) if d._impl.efc_J.size == 0 else _diagonal_newton_solve(m, d)
   return forward._advance(m, d, d.act_dot, d.qacc)
