@@ -47,6 +47,8 @@ SCOPES = (
     (smooth, "transmission"), (smooth, "com_vel"), (smooth, "rne"), (smooth, "solve_m"),
     (passive, "passive"), (collision_driver, "collision"), (constraint, "make_constraint"),
     (solver, "_update_constraint"), (solver, "_update_gradient"), (solver, "_linesearch"),
+    (world, "planar_transmission"), (world, "_diagonal_newton_solve"),
+    (world, "_woodbury_gradient"), (world, "_cholesky_solve"),
 )
 # MJX's own named scopes (mujoco/mjx/_src/forward.py), and this script's.
 STAGE_NAMES = ("step", "forward", "fwd_position", "fwd_velocity", "fwd_actuation",
@@ -66,6 +68,8 @@ def add_scopes():
         return _fn(*args, **kwargs)
 
     setattr(module, name, scoped)
+  # The constant and diagonal steps take their transmission from this table: the wrapped ones.
+  world.TRANSMISSIONS = {"mjx": smooth.transmission, "planar": world.planar_transmission}
 
 
 def hlo_instructions(hlo: str) -> dict:

@@ -198,6 +198,8 @@ MATMUL_PRECISIONS = ("default", "high", "highest")
 MJX_IMPLS = ("jax", "warp")
 MASS_MATRICES = ("recomputed", "constant", "diagonal")
 TRANSMISSIONS = ("mjx", "planar")
+# Contact rows the diagonal step's unrolled solve takes at most (its graph grows as rows^3 / 6).
+MAX_DIAGONAL_ROWS = 16
 
 
 # SPEC section 3: bodies never interpenetrate more than this (m). The physics settings are
@@ -279,6 +281,9 @@ class Physics:
             f"transmission must be one of {TRANSMISSIONS}, got {self.transmission!r}")
     require(self.transmission == "mjx" or self.mass_matrix != "recomputed",
             f"transmission={self.transmission!r} needs mass_matrix 'constant' or 'diagonal'")
+    require(self.mass_matrix != "diagonal" or 1 <= self.max_contacts <= MAX_DIAGONAL_ROWS,
+            f"mass_matrix='diagonal' solves through the contact rows: it needs max_contacts in "
+            f"[1, {MAX_DIAGONAL_ROWS}], got {self.max_contacts}")
     require(self.mass_matrix != "diagonal" or self.solver == "Newton",
             f"mass_matrix='diagonal' needs solver='Newton', got {self.solver!r}")
     require(isinstance(self.warp_contact_pool, int) and self.warp_contact_pool >= 1,

@@ -202,24 +202,23 @@ def check_diagonal_mass(model) -> None:
 
 
 def _cholesky_solve(s, b):
-  """``s^-1 b`` for a small symmetric positive definite ``s`` (n, n) and ``b`` (n,), unrolled
-  over the n columns as elementwise updates: under ``vmap`` each column is a few fused
-  kernels instead of a library call for every matrix of the batch."""
+  """``s^-1 b`` for a small symmetric positive definite ``s`` (n, n) and ``b`` (n,), written
+  entry by entry (Cholesky factor, then the two substitutions): no reduction and no library
+  call, so under ``vmap`` XLA can fuse the whole solve into elementwise kernels over the batch.
+  The graph grows as n^3 / 6 (``Physics`` bounds n through ``max_contacts``)."""
   n = s.shape[-1]
-  rows = jnp.arange(n)
-  columns = []
-  for j in range(n):  # right-looking: take column j, subtract its outer product
-    column = jnp.where(rows >= j, s[:, j] / jnp.sqrt(s[j, j]), 0.0)
-    s = s - jnp.outer(column, column)
-    columns.append(column)
-  lower = jnp.stack(columns, axis=1)
-  y = jnp.zeros_like(b)
-  for j in range(n):  # lower y = b
-    y = y.at[j].set((b[j] - lower[j] @ y) / lower[j, j])
-  x = jnp.zeros_like(b)
-  for j in reversed(range(n)):  # lower^T x = y
-    x = x.at[j].set((y[j] - lower[:, j] @ x) / lower[j, j])
-  return x
+  low = {}
+  for j in range(n):
+    low[j, j] = jnp.sqrt(s[j, j] - sum(low[j, k] ** 2 for k in range(j)))
+    for i in range(j + 1, n):
+      low[i, j] = (s[i, j] - sum(low[i, k] * low[j, k] for k in range(j))) / low[j, j]
+  y = []
+  for j in range(n):  # low y = b
+    y.append((b[j] - sum(low[j, k] * y[k] for k in range(j))) / low[j, j])
+  x = [None] * n
+  for j in reversed(range(n)):  # low^T x = y
+    x[j] = (y[j] - sum(low[k, j] * x[k] for k in range(j + 1, n))) / low[j, j]
+  return jnp.stack(x)
 
 
 def _woodbury_gradient(m, d, ctx):

@@ -240,6 +240,8 @@ def test_mass_matrix_is_refused_unless_known_and_under_mjx_jax():
     Physics(mass_matrix="constant", impl="warp")
   with pytest.raises(ValueError, match="needs integrator='Euler'"):
     Physics(mass_matrix="diagonal", integrator="implicitfast")
+  with pytest.raises(ValueError, match=r"needs max_contacts in \[1, 16\]"):
+    Physics(mass_matrix="diagonal", max_contacts=0)
   with pytest.raises(ValueError, match="needs solver='Newton'"):
     Physics(mass_matrix="diagonal", solver="CG")
   with pytest.raises(ValueError, match="transmission must be one of"):
