@@ -252,9 +252,10 @@ def _diagonal_newton_solve(m, d):
     ctx = solver._update_constraint(m, d, solver._linesearch(m, d, ctx))
     return with_gradient(ctx).replace(solver_niter=ctx.solver_niter + 1)
 
-  warm = solver.Context.create(m, d.replace(qacc=d.qacc_warmstart), grad=False)
-  smooth_ = solver.Context.create(m, d.replace(qacc=d.qacc_smooth), grad=False)
-  d = d.replace(qacc=jnp.where(warm.cost < smooth_.cost, d.qacc_warmstart, d.qacc_smooth))
+  warm_start = solver.Context.create(m, d.replace(qacc=d.qacc_warmstart), grad=False)
+  smooth_start = solver.Context.create(m, d.replace(qacc=d.qacc_smooth), grad=False)
+  d = d.replace(qacc=jnp.where(warm_start.cost < smooth_start.cost, d.qacc_warmstart,
+                               d.qacc_smooth))
   ctx = with_gradient(solver.Context.create(m, d, grad=False))
   ctx = body(ctx) if m.opt.iterations == 1 else jax.lax.while_loop(cond, body, ctx)
   return d.tree_replace({"qfrc_constraint": ctx.qfrc_constraint, "qacc": ctx.qacc,
