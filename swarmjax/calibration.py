@@ -15,6 +15,7 @@ import json
 import math
 import os
 import time
+import warnings
 from typing import Callable, Optional
 
 import numpy as np
@@ -688,7 +689,8 @@ def score(cells: pd.DataFrame, measure: str = "connected") -> pd.DataFrame:
   rows = []
   for claim in CLAIMS:
     try:
-      with np.errstate(all="ignore"):
+      with np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # means of empty slices: untestable
         value, se, detail, holds = claim.fn(cells)
       if not np.isfinite(value):
         raise ValueError
