@@ -752,9 +752,11 @@ def write_outputs(out_dir: str, cells: pd.DataFrame, measure: str, measured: dic
   other = next(m for m in MEASURES if m != measure)
   other_held = score_all(cells, other).groupby("variant")["holds"].sum()
   variants = list(dict.fromkeys(cells["variant"]))
+  robots = " and ".join(str(n) for n in sorted(set(cells["n_robots"])))
   lines = ["# Calibration: chain formation against the thesis (section 4.2)", "",
            f"{meta['seeds']} seeds per cell, {meta['steps']:,} steps, {meta['grid']} x "
-           f"{meta['grid']} grid, 5 and 10 robots, 3 strategies; distance measure: `{measure}`; "
+           f"{meta['grid']} grid, {robots} robots, {cells['strategy'].nunique()} strategies; "
+           f"distance measure: `{measure}`; "
            f"ran on {meta['device']} at commit {meta['commit']}. Claims and their tests: "
            f"docs/calibration.md. Deepest overlap: of two bodies in any trial, against the "
            f"{MAX_OVERLAP_M * 1000:g} mm bound.", "",
