@@ -7,9 +7,11 @@
 # piece runs only while BUDGET seconds (from this script's start) leave it room, so a call that
 # began with other work still ends inside its limit. Everything lands in $OUT.
 # Usage (on the device, after benchmarks/device_setup.sh):
-#   bash benchmarks/device_mass_matrix.sh [BUDGET] [STEPS]   (defaults 300, 3000)
+#   bash benchmarks/device_mass_matrix.sh [BUDGET] [STEPS] [COMMIT]   (defaults 300, 3000)
+# COMMIT goes into every JSON: the tree that travels may carry a stale .git (2026-12-20).
 BUDGET=${1:-300}
 STEPS=${2:-3000}
+[ -n "$3" ] && export SWARMJAX_GIT_COMMIT=$3
 mkdir -p "$OUT/bench"
 piece() {  # piece SECONDS_NEEDED COMMAND...: runs it if that many seconds are left
   local need=$1; shift
