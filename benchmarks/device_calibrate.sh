@@ -36,6 +36,7 @@ else
        python3 -m swarmjax calibrate --variants "${spec%%:*}" --seeds "${spec#*:}" "$@" $EXTRA \
          || exit $?
      done >>job.log 2>&1 </dev/null; echo $? >rc' &)
+  touch "$LIVE/job.log"  # fresh: a new job is running before it writes its first line
   echo "calibration started: $JOBS, commit $SWARMJAX_GIT_COMMIT"
 fi
 
