@@ -23,5 +23,5 @@ run() { local limit=$1; shift; echo "== $*" | tee -a "$OUT/warp.log"
 run 30 python3 -c "import warp as wp; wp.init(); print(wp.get_devices())"
 B="python3 benchmarks/bench.py --out $OUT/bench --batch 8192 --steps $STEPS"
 run 120 $B
-run 240 $B --impl warp
-run 120 python3 benchmarks/equivalence.py --physics impl=warp --seeds 100 --steps 3000 --out "$OUT/bench"
+run 240 $B --impl warp --mass-matrix recomputed --transmission mjx
+run 120 python3 benchmarks/equivalence.py --physics impl=warp --physics mass_matrix=recomputed --physics transmission=mjx --seeds 100 --steps 3000 --out "$OUT/bench"

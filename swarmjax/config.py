@@ -198,6 +198,10 @@ MATMUL_PRECISIONS = ("default", "high", "highest")
 MJX_IMPLS = ("jax", "warp")
 MASS_MATRICES = ("recomputed", "constant", "diagonal")
 TRANSMISSIONS = ("mjx", "planar")
+# Physics fields whose behaviour, before the field existed, was not its default of now: a
+# manifest or table that predates one is read with this value.
+PHYSICS_BEFORE_ITS_FIELD = {"matmul_precision": "default", "mass_matrix": "recomputed",
+                            "transmission": "mjx"}
 # Contact rows the diagonal step's unrolled solve takes at most (its graph grows as rows^3 / 6).
 MAX_DIAGONAL_ROWS = 16
 
@@ -255,35 +259,40 @@ class Physics:
   # ("MJX-Warp") has what it gives.
   impl: str = "jax"
   warp_contact_pool: int = 65_536
-  # The joint-space mass matrix: "recomputed" every substep (MJX's step), or "constant": factored
+  # The joint-space mass matrix: "recomputed" every substep (MJX's own step), or "constant": factored
   # once when the model is built and the stages that only recompute it (crb, factor_m) and the
   # bias and passive forces (com_vel, passive, rne) skipped. Exact for this scene up to float32
   # rounding: every robot's centre of mass lies on its hinge axis, there is no gravity, no
   # damping and no spring (tests/test_world.py checks it). "diagonal": constant, and since the
   # matrix is diagonal here (refused otherwise) the smooth acceleration is a division and the
   # Newton step solves through the contact rows (rows x rows, not nv x nv; no library
-  # factorisation). MJX-JAX, Euler; "diagonal" also Newton.
-  mass_matrix: str = "recomputed"
+  # factorisation). MJX-JAX, Euler; "diagonal" also Newton. "diagonal" (with the planar
+  # transmission) is the default since it passed issue 16's equivalence rule at 2.59x the rate
+  # of MJX's own step (benchmarks/NOTES.md, "The diagonal mass matrix").
+  mass_matrix: str = "diagonal"
   # The actuators' transmission stage: "mjx" (MJX's site Jacobians, gathered every substep) or
   # "planar" (the same moments in closed form, a rotation by each robot's heading; exact for
   # this scene's drive). "planar" needs a mass_matrix other than "recomputed" (MJX's own step).
-  transmission: str = "mjx"
+  transmission: str = "planar"
 
   def __post_init__(self):
     require(self.impl in MJX_IMPLS, f"impl must be one of {MJX_IMPLS}, got {self.impl!r}")
     require(self.mass_matrix in MASS_MATRICES,
             f"mass_matrix must be one of {MASS_MATRICES}, got {self.mass_matrix!r}")
-    require(self.mass_matrix == "recomputed" or self.impl == "jax",
-            f"mass_matrix={self.mass_matrix!r} needs impl='jax', got {self.impl!r}")
+    require(self.impl == "jax" or (self.mass_matrix, self.transmission) == ("recomputed", "mjx"),
+            f"impl={self.impl!r} runs its own step: it needs mass_matrix='recomputed' and "
+            f"transmission='mjx', got {self.mass_matrix!r} and {self.transmission!r}")
     require(self.mass_matrix == "recomputed" or self.integrator == "Euler",
             f"mass_matrix={self.mass_matrix!r} needs integrator='Euler', got {self.integrator!r}")
     require(self.transmission in TRANSMISSIONS,
             f"transmission must be one of {TRANSMISSIONS}, got {self.transmission!r}")
     require(self.transmission == "mjx" or self.mass_matrix != "recomputed",
-            f"transmission={self.transmission!r} needs mass_matrix 'constant' or 'diagonal'")
+            f"mass_matrix='recomputed' runs MJX's own step, transmission included: it needs "
+            f"transmission='mjx', got {self.transmission!r}")
     require(self.mass_matrix != "diagonal" or 1 <= self.max_contacts <= MAX_DIAGONAL_ROWS,
             f"mass_matrix='diagonal' solves through the contact rows: it needs max_contacts in "
-            f"[1, {MAX_DIAGONAL_ROWS}], got {self.max_contacts}")
+            f"[1, {MAX_DIAGONAL_ROWS}], got {self.max_contacts} (every candidate row: "
+            f"mass_matrix='recomputed' with transmission='mjx')")
     require(self.mass_matrix != "diagonal" or self.solver == "Newton",
             f"mass_matrix='diagonal' needs solver='Newton', got {self.solver!r}")
     require(isinstance(self.warp_contact_pool, int) and self.warp_contact_pool >= 1,

@@ -165,7 +165,7 @@ class SweepConfig:
     d = dict(d)
     physics = dict(d.pop("physics"))
     physics = {k: tuple(v) if isinstance(v, list) else v for k, v in physics.items()}
-    physics.setdefault("matmul_precision", "default")  # what tables made before the field used
+    physics = {**cfg.PHYSICS_BEFORE_ITS_FIELD, **physics}  # what tables made before them used
     # Configs recorded before the model's readings were options used the first grid's.
     model = Model(**d.pop("model", dataclasses.asdict(Model.v1())))
     return cls(params=Params(**d.pop("params")), physics=Physics(**physics), model=model,

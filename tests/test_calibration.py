@@ -189,20 +189,23 @@ def test_goal_table_reports_the_best_cell_the_held_out_best_and_the_grid_mean():
   assert row.held_out == 0.0 and row.held_out_n == 2
 
 
-def test_a_folder_recorded_before_a_physics_or_model_field_existed_is_claimed_at_its_default(
+def test_a_folder_recorded_before_a_physics_or_model_field_existed_is_claimed_as_it_ran(
     tmp_path):
-  config = cal.CalibrationConfig(variants=(cal.defaults_variant(),), seeds=(0, 1), steps=10)
+  # Fields missing from an old manifest read as the code that wrote it behaved: the model's
+  # default, and for the physics fields whose default moved, config.PHYSICS_BEFORE_ITS_FIELD.
+  then = Physics(mass_matrix="recomputed", transmission="mjx")
+  config = cal.CalibrationConfig(variants=(cal.defaults_variant(),), seeds=(0, 1), steps=10,
+                                 physics=then)
   old = config.to_json()
-  del old["physics"]["mass_matrix"]
+  del old["physics"]["mass_matrix"], old["physics"]["transmission"]
   del old["variants"][0]["model"]["merge_distance"]
   manifest = str(tmp_path / "calibration.json")
   with open(manifest, "w") as f:
     json.dump({"config": old}, f)
-  cal._own_folder(manifest, {"config": config.to_json()})  # the defaults: what that code ran
-  for changed in (cal.CalibrationConfig(variants=config.variants, seeds=(0, 1), steps=10,
-                                        physics=Physics(mass_matrix="constant")),
+  cal._own_folder(manifest, {"config": config.to_json()})  # what that code ran
+  for changed in (cal.CalibrationConfig(variants=config.variants, seeds=(0, 1), steps=10),
                   cal.CalibrationConfig(variants=(cal.Variant("defaults", Model(
-                      merge_distance="perceived")),), seeds=(0, 1), steps=10)):
+                      merge_distance="perceived")),), seeds=(0, 1), steps=10, physics=then)):
     with pytest.raises(ValueError, match="another config"):
       cal._own_folder(manifest, {"config": changed.to_json()})
 

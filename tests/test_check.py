@@ -10,7 +10,7 @@ import pytest
 
 from swarmjax import cli
 from swarmjax.check import check_sweep
-from swarmjax.config import Model, Params
+from swarmjax.config import Model, Params, Physics
 from swarmjax.summary import summarize
 from swarmjax.design import SweepConfig
 from swarmjax.storage import read_csv_metadata, read_metadata, read_trials, stored_config, \
@@ -43,9 +43,11 @@ def test_committed_smoke_results_pass():
 
 def test_committed_first_grid_is_the_full_design_of_the_v1_model_complete_and_consistent():
   """results/sweep-v1 is the full design with the first grid's model (Model.v1, Params.v1),
-  run on a GPU in slices (issue 5); its config was recorded before the model's options."""
-  assert stored_config(FULL_GRID_V1) == SweepConfig(params=Params.v1(),
-                                                    model=Model.v1()).to_json()
+  run on a GPU in slices (issue 5); its config was recorded before the model's options and
+  before the physics' mass_matrix and transmission, so it reads as MJX's own step."""
+  assert stored_config(FULL_GRID_V1) == SweepConfig(
+      params=Params.v1(), model=Model.v1(),
+      physics=Physics(mass_matrix="recomputed", transmission="mjx")).to_json()
   found = check_sweep(FULL_GRID_V1)
   assert found.ok, found.problems
   assert (found.n_setups, found.n_missing) == (24, 0)

@@ -13,6 +13,7 @@ from swarmjax import world
 from swarmjax.config import MAX_OVERLAP_M, Params, Physics, Setup
 
 P, PH = Params(), Physics()
+MJX_OWN_STEP = dict(mass_matrix="recomputed", transmission="mjx")  # mjx.step, as MJX ships it
 
 
 @functools.lru_cache(maxsize=None)
@@ -175,7 +176,7 @@ def test_a_constant_mass_matrix_gives_the_recomputed_trajectory():
   # within float32 rounding of MJX's own step, contacts included.
   pose = [[0.3, 0.6, 0.0], [0.7, 0.6, np.pi], [0.5, 0.0, np.pi]]
   wheels = [[1.0, 1.0], [1.0, 0.8], [0.7, 1.0]]
-  recomputed, gaps_recomputed = drive(pose, wheels, 60)
+  recomputed, gaps_recomputed = drive(pose, wheels, 60, Physics(**MJX_OWN_STEP))
   constant, gaps_constant = drive(pose, wheels, 60, Physics(mass_matrix="constant"))
   assert gaps_recomputed.min() < 0
   np.testing.assert_allclose(np.asarray(constant.qpos), np.asarray(recomputed.qpos), atol=1e-5)
@@ -189,7 +190,8 @@ def test_a_diagonal_mass_matrix_gives_the_recomputed_trajectory():
   pose = [[0.3, 0.6, 0.0], [0.7, 0.6, np.pi], [0.5, 0.0, np.pi]]
   wheels = [[1.0, 1.0], [1.0, 0.8], [0.7, 1.0]]
   for iterations, transmission in ((1, "mjx"), (2, "mjx"), (1, "planar")):
-    recomputed, gaps_recomputed = drive(pose, wheels, 60, Physics(solver_iterations=iterations))
+    recomputed, gaps_recomputed = drive(pose, wheels, 60, Physics(solver_iterations=iterations,
+                                                                  **MJX_OWN_STEP))
     diagonal, gaps_diagonal = drive(pose, wheels, 60, Physics(
         solver_iterations=iterations, mass_matrix="diagonal", transmission=transmission))
     assert gaps_recomputed.min() < 0
@@ -236,8 +238,9 @@ def test_a_mass_matrix_that_is_not_diagonal_is_refused():
 def test_mass_matrix_is_refused_unless_known_and_under_mjx_jax():
   with pytest.raises(ValueError, match="mass_matrix must be one of"):
     Physics(mass_matrix="sparse")
-  with pytest.raises(ValueError, match="needs impl='jax'"):
-    Physics(mass_matrix="constant", impl="warp")
+  with pytest.raises(ValueError, match="impl='warp' runs its own step"):
+    Physics(impl="warp")
+  Physics(impl="warp", mass_matrix="recomputed", transmission="mjx")
   with pytest.raises(ValueError, match="needs integrator='Euler'"):
     Physics(mass_matrix="diagonal", integrator="implicitfast")
   with pytest.raises(ValueError, match=r"needs max_contacts in \[1, 16\]"):
@@ -246,8 +249,8 @@ def test_mass_matrix_is_refused_unless_known_and_under_mjx_jax():
     Physics(mass_matrix="diagonal", solver="CG")
   with pytest.raises(ValueError, match="transmission must be one of"):
     Physics(mass_matrix="diagonal", transmission="tendon")
-  with pytest.raises(ValueError, match="needs mass_matrix 'constant' or 'diagonal'"):
-    Physics(transmission="planar")
+  with pytest.raises(ValueError, match="needs transmission='mjx'"):
+    Physics(mass_matrix="recomputed")
 
 
 def _pushed_pairs_gap(physics, trials=4, steps=30):
@@ -268,7 +271,8 @@ def test_warp_matches_jax_with_a_pool_for_the_batch_and_drops_contacts_without()
   jax_gaps = _pushed_pairs_gap(Physics(max_contacts=1))
   assert (jax_gaps > -MAX_OVERLAP_M).all()
   np.testing.assert_allclose(_pushed_pairs_gap(Physics(impl="warp", max_contacts=1,
-                                                       warp_contact_pool=4)), jax_gaps,
-                             atol=1e-5)
-  starved = _pushed_pairs_gap(Physics(impl="warp", max_contacts=1, warp_contact_pool=1))
+                                                       warp_contact_pool=4, **MJX_OWN_STEP)),
+                             jax_gaps, atol=1e-5)
+  starved = _pushed_pairs_gap(Physics(impl="warp", max_contacts=1, warp_contact_pool=1,
+                                      **MJX_OWN_STEP))
   assert (starved < -0.05).sum() == 3  # one pool slot for four touching pairs
