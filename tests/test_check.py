@@ -142,7 +142,8 @@ def test_a_table_with_an_unreadable_config_is_reported_not_raised(sweep_copy):
 def test_the_readmes_command_for_the_first_grids_config_gives_it():
   args = cli.build_parser().parse_args(
       ["sweep", "--model", "leave_rule=only_previous", "--param", "camera_colour_noise=0.01",
-       "--param", "g_mp_last=0.7"])
+       "--param", "g_mp_last=0.7", "--physics", "mass_matrix=recomputed", "--physics",
+       "transmission=mjx"])
   assert cli.sweep_config(args).to_json() == stored_config(FULL_GRID_V1)
 
 
