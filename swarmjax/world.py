@@ -173,19 +173,26 @@ def planar_transmission(m, d):
                          "_impl.actuator_moment": moment.reshape(m.nu, m.nv)})
 
 
-def constant_mass_step(m, d, transmission=smooth.transmission):
-  """``mjx.step`` (MJX 3.17's stages, Euler integrator) less ``crb`` and ``factor_m``, which
-  only recompute the mass matrix, and ``com_vel``, ``passive`` and ``rne``, which only compute
-  bias and passive forces: in this scene every centre of mass lies on its hinge axis and there is
-  no gravity, damping or spring, so the matrix ``d`` carries (``with_mass_matrix``) holds in every
-  state and those forces are zero."""
+def _positions_and_actuation(m, d, transmission):
+  """MJX's position stages (kinematics, centres of mass, collision, constraint rows, the
+  transmission) and the actuators' forces, where the mass matrix needs no update: the actuator
+  velocities come straight from the moments, as ``com_vel`` is skipped."""
   d = smooth.kinematics(m, d)
   d = smooth.com_pos(m, d)
   d = collision_driver.collision(m, d)
   d = constraint.make_constraint(m, d)
   d = transmission(m, d)
   d = d.tree_replace({"_impl.actuator_velocity": d._impl.actuator_moment @ d.qvel})
-  d = forward.fwd_actuation(m, d)
+  return forward.fwd_actuation(m, d)
+
+
+def constant_mass_step(m, d, transmission=smooth.transmission):
+  """``mjx.step`` (MJX 3.17's stages, Euler integrator) less ``crb`` and ``factor_m``, which
+  only recompute the mass matrix, and ``com_vel``, ``passive`` and ``rne``, which only compute
+  bias and passive forces: in this scene every centre of mass lies on its hinge axis and there is
+  no gravity, damping or spring, so the matrix ``d`` carries (``with_mass_matrix``) holds in every
+  state and those forces are zero."""
+  d = _positions_and_actuation(m, d, transmission)
   d = forward.fwd_acceleration(m, d)
   d = d.replace(qacc=d.qacc_smooth) if d._impl.efc_J.size == 0 else solver.solve(m, d)
   return forward.euler(m, d)
@@ -268,13 +275,7 @@ def diagonal_mass_step(m, d, transmission=smooth.transmission):
   ``xfrc_applied``), the Newton step's linear solve goes through the contact rows
   (``_woodbury_gradient``), and the Euler step adds ``dt * qacc`` without refactoring ``M`` for
   damping, which is zero. Equal to MJX's step up to float32 rounding (tests/test_world.py)."""
-  d = smooth.kinematics(m, d)
-  d = smooth.com_pos(m, d)
-  d = collision_driver.collision(m, d)
-  d = constraint.make_constraint(m, d)
-  d = transmission(m, d)
-  d = d.tree_replace({"_impl.actuator_velocity": d._impl.actuator_moment @ d.qvel})
-  d = forward.fwd_actuation(m, d)
+  d = _positions_and_actuation(m, d, transmission)
   qfrc_smooth = d.qfrc_actuator + d.qfrc_applied  # no Cartesian force is applied in this scene
   d = d.replace(qfrc_smooth=qfrc_smooth, qacc_smooth=qfrc_smooth / jnp.diagonal(d._impl.M))
   d = d.replace(qacc=d.qacc_smooth) if d._impl.efc_J.size == 0 else _diagonal_newton_solve(m, d)
