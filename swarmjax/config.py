@@ -259,9 +259,9 @@ class Physics:
   # ("MJX-Warp") has what it gives.
   impl: str = "jax"
   warp_contact_pool: int = 65_536
-  # The joint-space mass matrix: "recomputed" every substep (MJX's own step), or "constant": factored
-  # once when the model is built and the stages that only recompute it (crb, factor_m) and the
-  # bias and passive forces (com_vel, passive, rne) skipped. Exact for this scene up to float32
+  # The joint-space mass matrix: "recomputed" every substep (MJX's own step), or "constant":
+  # factored once when the model is built and the stages that only recompute it (crb,
+  # factor_m) and the bias and passive forces (com_vel, passive, rne) skipped. Exact up to float32
   # rounding: every robot's centre of mass lies on its hinge axis, there is no gravity, no
   # damping and no spring (tests/test_world.py checks it). "diagonal": constant, and since the
   # matrix is diagonal here (refused otherwise) the smooth acceleration is a division and the
