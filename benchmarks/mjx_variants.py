@@ -48,10 +48,10 @@ VARIANTS = {
                mjx.step),
     "no actuators (forces applied)": ({}, "", True, False, mjx.step),
     "no actuators, no hinge (nv = 2n)": ({}, "", True, True, mjx.step),
-    "default, constant mass matrix": ({}, "", False, False, world.constant_mass_step),
-    "default, diagonal mass matrix": ({}, "", False, False, world.diagonal_mass_step),
-    "diagonal, planar transmission": ({}, "", False, False, functools.partial(
-        world.diagonal_mass_step, transmission=world.planar_transmission)),
+    "constant mass matrix, MJX's transmission": ({}, "", False, False, world.constant_mass_step),
+    "diagonal mass matrix, MJX's transmission": ({}, "", False, False, world.diagonal_mass_step),
+    "diagonal, planar transmission (default)": ({}, "", False, False,
+                                                world.substep_function(sj.Physics())),
 }
 
 
@@ -102,7 +102,7 @@ def measure(name, setup, params, pose, batch, substeps, overrides, flags, no_act
   if step is not mjx.step:
     reference = jax.jit(functools.partial(many, step=mjx.step))(data)
     apart = f"  positions {float(jnp.abs(end.qpos - reference.qpos).max()):.1e} m from mjx.step's"
-  print(f"  {name:34s} nv={model.nv:3d} {seconds * 1e6:9.3f} us {flops / batch / 1e3:9.0f}"
+  print(f"  {name:42s} nv={model.nv:3d} {seconds * 1e6:9.3f} us {flops / batch / 1e3:9.0f}"
         f" {nbytes / batch / 1e3:9.0f}{apart}", flush=True)
 
 
@@ -121,7 +121,7 @@ def main(argv=None):
   pose = jax.vmap(lambda k: place_robots(k, w)[0])(keys)
   print(f"{jax.devices()[0].device_kind}: {args.robots} robots, batch {args.batch}; per "
         "trial and MJX substep:")
-  print(f"  {'variant':34s} {'':6s} {'time':>12s} {'kFLOP':>9s} {'KB moved':>9s}")
+  print(f"  {'variant':42s} {'':6s} {'time':>12s} {'kFLOP':>9s} {'KB moved':>9s}")
   for name, (overrides, flags, no_act, no_hinge, step) in VARIANTS.items():
     if args.only and name not in args.only:
       continue

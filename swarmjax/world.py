@@ -282,10 +282,9 @@ def diagonal_mass_step(m, d, transmission=smooth.transmission):
   return forward._advance(m, d, d.act_dot, d.qacc)
 
 
-# Physics.mass_matrix -> the MJX substep function; Physics.transmission -> its transmission stage
-# (MJX's own step keeps its own).
-SUBSTEPS = {"recomputed": mjx.step, "constant": constant_mass_step,
-            "diagonal": diagonal_mass_step}
+# Physics.mass_matrix -> the substep that stands in for MJX's own ("recomputed": mjx.step, which
+# keeps its own transmission); Physics.transmission -> that substep's transmission stage.
+CONSTANT_MASS_STEPS = {"constant": constant_mass_step, "diagonal": diagonal_mass_step}
 TRANSMISSIONS = {"mjx": smooth.transmission, "planar": planar_transmission}
 
 
@@ -293,7 +292,7 @@ def substep_function(physics: Physics):
   """The substep ``(mjx_model, data) -> data`` that ``physics`` selects."""
   if physics.mass_matrix == "recomputed":
     return mjx.step
-  return functools.partial(SUBSTEPS[physics.mass_matrix],
+  return functools.partial(CONSTANT_MASS_STEPS[physics.mass_matrix],
                            transmission=TRANSMISSIONS[physics.transmission])
 
 
