@@ -23,7 +23,9 @@ import pandas as pd
 
 from swarmjax import config as cfg
 from swarmjax.config import MAX_OVERLAP_M, Model, Params, Physics, require
-from swarmjax.storage import atomic_write, write_json, write_text
+from swarmjax.design import SweepConfig
+from swarmjax.storage import (atomic_write, read_metadata, read_trials, recorded_metadata,
+                              write_json, write_text)
 
 CM = 100.0
 
@@ -102,7 +104,7 @@ VARIANT_SETS = {
 # (a one-at-a-time set skips the base's own).
 SENSITIVITY_PARAMS = {
     "v_max": (0.075, 0.15),  # Table 3.3's 7.5 cm/s against B1's 10-15 s circle
-    "g_mp_last": (0.35, 0.7),  # 3.4.3.2's 0.7 against B2's one circle in five minutes
+    "g_mp_last": (0.175, 0.35, 0.7),  # 3.4.3.2's 0.7 against B2's one circle in five minutes
     "camera_colour_noise": (0.0, 0.001, 0.01),  # the thesis: "some noise"
     "camera_distance_noise": (0.0, 0.02),
 }
@@ -160,10 +162,11 @@ class CalibrationConfig:
 def _with_defaults(record: dict) -> dict:
   """``record`` (a manifest, its config under "config" or at the top) with the ``Physics`` and
   ``Model`` fields it predates filled in as the code that wrote it behaved (the defaults, or
-  ``config.PHYSICS_BEFORE_ITS_FIELD``): a folder written before a field existed resumes rather
+  ``config.PHYSICS_BEFORE_ITS_FIELD`` and ``config.MODEL_BEFORE_ITS_FIELD``): a folder written before a field existed resumes rather
   than being refused."""
   physics, model = (json.loads(json.dumps(dataclasses.asdict(d))) for d in (Physics(), Model()))
   physics.update(cfg.PHYSICS_BEFORE_ITS_FIELD)
+  model.update(cfg.MODEL_BEFORE_ITS_FIELD)
   config = dict(record.get("config", record))
   if "physics" in config:
     config["physics"] = {**physics, **config["physics"]}
@@ -783,6 +786,31 @@ def write_outputs(out_dir: str, cells: pd.DataFrame, measure: str, measured: dic
   write_text("\n".join(lines) + "\n", os.path.join(out_dir, "score.md"))
   score_figure(scores, os.path.join(out_dir, "score.png"))
   return scores
+
+
+def score_sweep(sweep_dir: str, out_dir: str, measure: str = "any_lit",
+                b1_seeds: int = 8) -> pd.DataFrame:
+  """Scores a sweep folder's chain-formation tables as one variant (named after the folder),
+  with B1 and B2 measured at the Params and Physics its manifest recorded; writes write_outputs'
+  files into ``out_dir`` and returns the score table. Nothing is run but the two scenes."""
+  recorded = recorded_metadata(sweep_dir)
+  require(recorded is not None, f"{sweep_dir!r} has no sweep.json: not a sweep folder")
+  config = SweepConfig.from_json(recorded["config"])
+  trials = read_trials(sweep_dir)
+  trials = trials[trials["experiment"] == "chain_formation"]
+  require(not trials.empty, f"{sweep_dir!r} holds no finished chain-formation table yet")
+  require("max_distance_any_m" in trials.columns or measure == "connected",
+          f"{sweep_dir!r}'s tables predate the any-lit distance: use --measure connected")
+  name = os.path.basename(os.path.normpath(sweep_dir))
+  tables = [read_metadata(os.path.join(sweep_dir, f"{sid}.parquet"))
+            for sid in sorted(trials["setup_id"].unique())]
+  meta = {"seeds": trials["seed"].nunique(), "steps": config.steps,
+          "grid": trials["p_expl_chain"].nunique(),
+          "commit": ", ".join(sorted({c[:7] for t in tables for c in t.get("commits", ["?"])})),
+          "device": ", ".join(sorted({d for t in tables for d in t.get("devices", ["?"])}))}
+  measured = {name: scenes(config.params, config.physics, b1_seeds)}
+  os.makedirs(out_dir, exist_ok=True)
+  return write_outputs(out_dir, cell_table(trials.assign(variant=name)), measure, measured, meta)
 
 
 def overlap_text(cells: pd.DataFrame) -> str:

@@ -219,6 +219,10 @@ def build_parser() -> argparse.ArgumentParser:
   cal.add_argument("--chunk", type=int, help="trials per compiled batch (default: sized to the "
                    "device's memory)")
   cal.add_argument("--out", help="output folder (default: results/calibration/<variants>)")
+  cal.add_argument("--from-sweep", metavar="SWEEP_DIR",
+                   help="run nothing but the B1 and B2 scenes: score the chain-formation tables "
+                   "of a sweep folder (results/sweep, say) as one variant, at the parameters its "
+                   "manifest recorded (default --out: results/calibration/<its name>)")
   cal.add_argument("--score-only", action="store_true",
                    help="run nothing: score the variants whose chunks in --out cover every robot "
                    "count (an interrupted run, say), with B1 measured at the parameters the folder "
@@ -368,6 +372,22 @@ def calibrate(args):
   variants = cal.VARIANT_SETS[args.variants]()
   variants = ([] if args.vary_only else variants) + cal.varied(variants[0], changes)
   physics = physics_overrides(args.physics, cfg.Params())
+  if args.b1_seeds < 2:
+    raise ValueError("--b1-seeds must be >= 2")
+  if args.from_sweep:
+    others = [flag for flag, given in (("--vary", args.vary), ("--physics", args.physics),
+                                       ("--score-only", args.score_only),
+                                       ("--goal-only", args.goal_only)) if given]
+    if others:
+      raise ValueError(f"--from-sweep scores the sweep as it ran: drop {', '.join(others)}")
+    out = args.out or os.path.join("results", "calibration",
+                                   os.path.basename(os.path.normpath(args.from_sweep)))
+    require_writable_folder(out, "--out")
+    scores = cal.score_sweep(args.from_sweep, out, args.measure, args.b1_seeds)
+    print(f"{int(scores.holds.sum())} of {len(scores)} claims hold "
+          f"({' '.join(scores.claim[scores.holds])}); score.md, score.csv, cells.csv, score.png "
+          f"in {out}")
+    return scores
   out = args.out or os.path.join("results", "calibration", args.variants)
   require_writable_folder(out, "--out")
   if args.score_only:
@@ -392,8 +412,6 @@ def calibrate(args):
   config = cal.CalibrationConfig(variants=tuple(variants),
                                  robots=args.robots, grid=args.grid, seeds=args.seeds,
                                  steps=args.steps, physics=physics)
-  if args.b1_seeds < 2:
-    raise ValueError("--b1-seeds must be >= 2")
   if args.goal_seeds < 0:
     raise ValueError("--goal-seeds must be >= 0")
   if args.goal_only:

@@ -84,7 +84,7 @@ class Model:
   member_alone: str = "stays"
   align_next: str = "closest"
   head_align: str = "with_nest"
-  joiner_motion: str = "away"
+  joiner_motion: str = "circling"
   merge_distance: str = "body_gap"
 
   def __post_init__(self):
@@ -101,6 +101,10 @@ class Model:
                member_alone="stays", align_next="closest", head_align="with_nest",
                joiner_motion="away", merge_distance="body_gap")
 
+
+# Model fields whose default moved after records were written without them: such a record is read
+# with this value (what the code that wrote it did).
+MODEL_BEFORE_ITS_FIELD = {"joiner_motion": "away", "merge_distance": "body_gap"}
 
 CHOICES = {"leave_rule": LEAVE_RULES, "joiner_give_up": JOINER_GIVE_UP,
            "member_alone": MEMBER_ALONE, "align_next": ALIGN_NEXT, "head_align": HEAD_ALIGN,
@@ -126,7 +130,10 @@ class Params:
   d_expl: float = 0.15
   d_lost: float = 0.10
   d_merge: float = 0.03  # to a body gap by default (Model.merge_distance; docs/model.md)
-  v_max: float = 0.075  # Table 3.3; the thesis's 10-15 s circle (B1) would need 0.15
+  # Table 3.3 prints 0.075, but the thesis's own 10-15 s circle round the nest (B1) needs about
+  # twice that (a circle at d_expl is 1.7-1.9 m): 0.15 gives 15.1 s, and the calibration score
+  # 12 of 15 against 10 (docs/calibration.md, "Fourteenth round"). Moved for that contradiction.
+  v_max: float = 0.15
   t_control: float = 0.1
   g_ad: float = 5.0
   g_mp: float = 1.0
@@ -134,9 +141,10 @@ class Params:
   g_al: float = 1.0
   g_me: float = 1.0
   # Move perpendicular of the moving strategy's last member: 3.4.3.2 prints 0.7, but with it a
-  # lone chain of three turns twice in five minutes where the thesis reports once (B2) and
-  # longer chains fold (docs/calibration.md); 0.35 turns it 0.86 times.
-  g_mp_last: float = 0.35
+  # lone chain of three turns twice in five minutes even at v_max 0.075, where the thesis reports
+  # once (B2), and longer chains fold; at the default v_max 0.175 turns it 0.79 times
+  # (docs/calibration.md).
+  g_mp_last: float = 0.175
   camera_bins: int = 360
   n_proximity: int = 16
   proximity_range: float = 0.10  # from the body edge
@@ -229,8 +237,9 @@ class Physics:
   integrator: str = "Euler"  # MuJoCo integrator (see the class docstring)
   solver: str = "Newton"  # MuJoCo constraint solver: Newton or CG
   # One Newton iteration is converged at 5 substeps and v_max 0.075, also in a pile-up; at 3
-  # substeps or twice v_max it is not (benchmarks/scene_pileup.py): use 2 there.
-  solver_iterations: int = 1
+  # substeps or at the default v_max 0.15 it is not (benchmarks/scene_pileup.py): 2 keeps the
+  # deepest overlap of the calibration grid at 4.65 mm (docs/calibration.md, "Fourteenth round").
+  solver_iterations: int = 2
   ls_iterations: int = 1
   contact_solref: tuple = (0.02, 1.0)
   contact_solimp: tuple = (0.95, 0.99, 0.001, 0.5, 2.0)
@@ -315,6 +324,12 @@ class Physics:
     for name in ("solver_iterations", "ls_iterations"):
       value = getattr(self, name)
       require(isinstance(value, int) and value >= 1, f"{name} must be an int >= 1, got {value}")
+
+  @classmethod
+  def v1(cls) -> "Physics":
+    """The physics the first full grid (results/sweep-v1) was made with: MJX's own step, one
+    Newton iteration."""
+    return cls(mass_matrix="recomputed", transmission="mjx", solver_iterations=1)
 
   def check(self, params: Params) -> None:
     """The substeps must add up to one control step."""

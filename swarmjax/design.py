@@ -167,7 +167,7 @@ class SweepConfig:
     physics = {k: tuple(v) if isinstance(v, list) else v for k, v in physics.items()}
     physics = {**cfg.PHYSICS_BEFORE_ITS_FIELD, **physics}  # what tables made before them used
     # Configs recorded before the model's readings were options used the first grid's.
-    model = Model(**d.pop("model", dataclasses.asdict(Model.v1())))
+    model = Model(**{**cfg.MODEL_BEFORE_ITS_FIELD, **d.pop("model", dataclasses.asdict(Model.v1()))})
     return cls(params=Params(**d.pop("params")), physics=Physics(**physics), model=model,
                **{k: tuple(v) if isinstance(v, list) else v for k, v in d.items()})
 

@@ -149,11 +149,16 @@ def test_static_member_and_member_without_previous_stand_still():
   np.testing.assert_allclose(force(member, objects((2, R, 0.3, 0.3))), 0)
 
 
-def test_joining_robot_moves_away_to_d_chain_in_every_strategy():
+@pytest.mark.parametrize("motion", ["away", "circling"])
+def test_a_joiner_moves_the_same_in_every_strategy(motion):
+  # A joiner's motion does not depend on the strategy: under "away" straight out to d_chain.
   joiner = robot(CL, colour=G, positioned=False)
-  want = P.g_ad * f_ad(0.2, 1.0, P.d_chain)
+  seen = objects((1, B, 0.2, 1.0))
+  want = force(joiner, seen, joiner_motion=motion)
+  if motion == "away":
+    np.testing.assert_allclose(want, P.g_ad * f_ad(0.2, 1.0, P.d_chain), atol=1e-6)
   for strategy in ("static", "aligning", "moving"):
-    np.testing.assert_allclose(force(joiner, objects((1, B, 0.2, 1.0)), strategy=strategy), want,
+    np.testing.assert_allclose(force(joiner, seen, strategy=strategy, joiner_motion=motion), want,
                                atol=1e-6)
 
 

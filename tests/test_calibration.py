@@ -1,6 +1,7 @@
 """The calibration scorer on synthetic grids (every claim holds on an ideal one, and each
 perturbation breaks the claim it aims at), and the runner's resume and refusal."""
 
+import dataclasses
 import json
 import math
 import os
@@ -165,14 +166,17 @@ def test_run_resumes_from_its_chunks_and_refuses_another_config(tmp_path):
 
 def test_b2_a_lone_moving_chain_of_three_turns_about_once_in_five_minutes_and_holds():
   turns, _, connected = cal.chain_turns()
-  assert 0.6 < turns < 1.4  # the thesis: a whole circle; with g_mp_last 0.7 it makes two
+  assert 0.6 < turns < 1.4  # the thesis: a whole circle; with g_mp_last 0.7 it makes about four
   assert connected == 3
 
 
 def test_b1_an_explorer_circles_the_nest_at_its_distance():
   seconds, _, radius = cal.explorer_circle(seeds=range(2))
   assert abs(radius - (0.12 + 0.15)) < 0.06  # d_expl from the nest's rim, a little outside
-  assert 25 < seconds < 35  # measured 30.2 s at 7.5 cm/s; the thesis's 10-15 s is not reached
+  assert 13 < seconds < 17  # measured 15.1 s at the default 15 cm/s; the thesis: about 10-15 s
+  # At Table 3.3's 7.5 cm/s, twice as long: the thesis's contradiction (config.Params.v_max).
+  slow, _, _ = cal.explorer_circle(dataclasses.replace(cal.Params(), v_max=0.075), seeds=range(2))
+  assert 25 < slow < 35  # measured 30.2 s
 
 
 def test_goal_table_reports_the_best_cell_the_held_out_best_and_the_grid_mean():
@@ -191,23 +195,49 @@ def test_goal_table_reports_the_best_cell_the_held_out_best_and_the_grid_mean():
 
 def test_a_folder_recorded_before_a_physics_or_model_field_existed_is_claimed_as_it_ran(
     tmp_path):
-  # Fields missing from an old manifest read as the code that wrote it behaved: the model's
-  # default, and for the physics fields whose default moved, config.PHYSICS_BEFORE_ITS_FIELD.
+  # Fields missing from an old manifest read as the code that wrote it behaved: for the fields
+  # whose default moved, config.PHYSICS_BEFORE_ITS_FIELD and config.MODEL_BEFORE_ITS_FIELD.
   then = Physics(mass_matrix="recomputed", transmission="mjx")
-  config = cal.CalibrationConfig(variants=(cal.defaults_variant(),), seeds=(0, 1), steps=10,
-                                 physics=then)
+  then_model = Model(joiner_motion="away")
+  config = cal.CalibrationConfig(variants=(cal.Variant("defaults", then_model),), seeds=(0, 1),
+                                 steps=10, physics=then)
   old = config.to_json()
   del old["physics"]["mass_matrix"], old["physics"]["transmission"]
-  del old["variants"][0]["model"]["merge_distance"]
+  del old["variants"][0]["model"]["merge_distance"], old["variants"][0]["model"]["joiner_motion"]
   manifest = str(tmp_path / "calibration.json")
   with open(manifest, "w") as f:
     json.dump({"config": old}, f)
   cal._own_folder(manifest, {"config": config.to_json()})  # what that code ran
   for changed in (cal.CalibrationConfig(variants=config.variants, seeds=(0, 1), steps=10),
-                  cal.CalibrationConfig(variants=(cal.Variant("defaults", Model(
-                      merge_distance="perceived")),), seeds=(0, 1), steps=10, physics=then)):
+                  cal.CalibrationConfig(variants=(cal.defaults_variant(),), seeds=(0, 1),
+                                        steps=10, physics=then),
+                  cal.CalibrationConfig(variants=(cal.Variant("defaults", dataclasses.replace(
+                      then_model, merge_distance="perceived")),), seeds=(0, 1), steps=10,
+                      physics=then)):
     with pytest.raises(ValueError, match="another config"):
       cal._own_folder(manifest, {"config": changed.to_json()})
+
+
+def test_a_sweep_folder_is_scored_at_the_parameters_it_recorded(tmp_path, monkeypatch):
+  # The committed smoke sweep (moving, 5 robots, 3 x 3 grid): one variant named after the
+  # folder, its B1 and B2 scenes at the Params and Physics of its manifest, not today's defaults.
+  from swarmjax import cli
+  from swarmjax.design import SweepConfig
+  from swarmjax.storage import recorded_metadata
+  smoke = os.path.join(os.path.dirname(__file__), "..", "results", "smoke")
+  asked = []
+  monkeypatch.setattr(cal, "scenes", lambda params, physics, seeds: asked.append(
+      (params, physics, seeds)) or {"B1": (14.0, 0.1, 0.3), "B2": (1.0, 0.05, 3)})
+  run = lambda *argv: cli.calibrate(cli.build_parser().parse_args(["calibrate", *argv]))  # noqa: E731
+  scores = run("--from-sweep", smoke, "--out", str(tmp_path), "--b1-seeds", "3")
+  config = SweepConfig.from_json(recorded_metadata(smoke)["config"])
+  assert asked == [(config.params, config.physics, 3)]
+  assert set(scores.variant) == {"smoke"} and len(scores) == 15
+  cells = pd.read_csv(tmp_path / "cells.csv")
+  assert len(cells) == 9 and (cells.n == 4).all() and set(cells.strategy) == {"moving"}
+  assert "| smoke | **" in (tmp_path / "score.md").read_text()
+  with pytest.raises(ValueError, match="drop --vary"):
+    run("--from-sweep", smoke, "--vary", "v_max=0.1", "--out", str(tmp_path))
 
 
 def test_a_goal_folder_is_claimed_by_its_record_and_its_table_reads_the_horizon_there(tmp_path):

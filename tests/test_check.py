@@ -46,8 +46,7 @@ def test_committed_first_grid_is_the_full_design_of_the_v1_model_complete_and_co
   run on a GPU in slices (issue 5); its config was recorded before the model's options and
   before the physics' mass_matrix and transmission, so it reads as MJX's own step."""
   assert stored_config(FULL_GRID_V1) == SweepConfig(
-      params=Params.v1(), model=Model.v1(),
-      physics=Physics(mass_matrix="recomputed", transmission="mjx")).to_json()
+      params=Params.v1(), model=Model.v1(), physics=Physics.v1()).to_json()
   found = check_sweep(FULL_GRID_V1)
   assert found.ok, found.problems
   assert (found.n_setups, found.n_missing) == (24, 0)
@@ -141,9 +140,10 @@ def test_a_table_with_an_unreadable_config_is_reported_not_raised(sweep_copy):
 
 def test_the_readmes_command_for_the_first_grids_config_gives_it():
   args = cli.build_parser().parse_args(
-      ["sweep", "--model", "leave_rule=only_previous", "--param", "camera_colour_noise=0.01",
-       "--param", "g_mp_last=0.7", "--physics", "mass_matrix=recomputed", "--physics",
-       "transmission=mjx"])
+      ["sweep", "--model", "leave_rule=only_previous", "--model", "joiner_motion=away",
+       "--param", "v_max=0.075", "--param", "camera_colour_noise=0.01", "--param",
+       "g_mp_last=0.7", "--physics", "mass_matrix=recomputed", "--physics", "transmission=mjx",
+       "--physics", "solver_iterations=1"])
   assert cli.sweep_config(args).to_json() == stored_config(FULL_GRID_V1)
 
 

@@ -45,36 +45,42 @@ def test_full_speed_collisions_stay_within_5mm():
   assert np.linalg.norm(xy[2]) > P.r_nest + P.r_sbot - MAX_OVERLAP_M
 
 
-def test_one_solver_iteration_is_converged():
+@pytest.mark.parametrize("speed, iterations", [(0.5, 1), (1.0, PH.solver_iterations)])
+def test_the_solver_iterations_are_converged_at_their_speed(speed, iterations):
   # With frictionless (condim 1) contacts the solver's cost is nearly quadratic where contacts act,
-  # so one Newton step with one line-search step lands close to what 4 + 4 iterations reach:
-  # after 6 s of three robots pushing into each other and the nest, 75 um apart (tolerance 0.2 mm,
-  # a tenth of the reference comparison's tolerance).
-  assert (PH.solver, PH.solver_iterations, PH.ls_iterations) == ("Newton", 1, 1)
+  # so few Newton steps with one line-search step land close to what 4 + 4 iterations reach:
+  # after 6 s of three robots pushing into each other and the nest, within 0.2 mm (a tenth of the
+  # reference comparison's tolerance). One iteration at Table 3.3's 0.075 m/s (half the default
+  # v_max), the default's two at the default v_max.
   pose = [[0.3, 0.6, 0.0], [0.7, 0.6, np.pi], [0.5, 0.0, np.pi]]
-  wheels = [[1.0, 1.0], [1.0, 0.8], [0.7, 1.0]]
-  one, gaps_one = drive(pose, wheels, 60)
+  wheels = np.array([[1.0, 1.0], [1.0, 0.8], [0.7, 1.0]]) * speed
+  few, gaps_few = drive(pose, wheels, 60, Physics(solver_iterations=iterations))
   four, gaps_four = drive(pose, wheels, 60, Physics(solver_iterations=4, ls_iterations=4))
-  assert gaps_one.min() < 0  # contacts were active
-  np.testing.assert_allclose(np.asarray(one.qpos), np.asarray(four.qpos), atol=2e-4)
-  np.testing.assert_allclose(gaps_one, gaps_four, atol=2e-4)
+  assert gaps_few.min() < 0  # contacts were active
+  np.testing.assert_allclose(np.asarray(few.qpos), np.asarray(four.qpos), atol=2e-4)
+  np.testing.assert_allclose(gaps_few, gaps_four, atol=2e-4)
 
 
 def test_a_pileup_holds_the_bound_at_5_substeps_and_needs_two_iterations_at_3():
   # Five robots in a line, 1 cm apart, drive at full speed into the nest: each contact is
-  # pushed by those behind it. At 5 substeps the line stays within the bound (and one Newton
-  # iteration gives what 4 + 4 give: benchmarks/scene_pileup.py); at 3 substeps one iteration
-  # lets robots meet past 5 mm, and two do not.
+  # pushed by those behind it. At Table 3.3's 0.075 m/s and 5 substeps the line stays within the
+  # bound with one Newton iteration (which gives what 4 + 4 give: benchmarks/scene_pileup.py);
+  # at 3 substeps one iteration lets robots meet past 5 mm, and two do not. At the default
+  # v_max (0.15) the default physics (5 substeps, two iterations) holds it too.
   y0 = P.r_nest + P.r_sbot + 0.02
   pose = [[0.0, y0 + i * (2 * P.r_sbot + 0.01), -np.pi / 2] for i in range(5)]
   three = dict(substeps=3, timestep=P.t_control / 3)
-  settings = {"5, one": PH, "3, one": Physics(**three),
-              "3, two": Physics(**three, solver_iterations=2)}
-  deepest = {name: drive(pose, np.ones((5, 2)), 30, physics)[1].min()
-             for name, physics in settings.items()}
+  half = np.full((5, 2), 0.5)  # 0.075 m/s
+  settings = {"5, one": (half, Physics(solver_iterations=1)),
+              "3, one": (half, Physics(**three, solver_iterations=1)),
+              "3, two": (half, Physics(**three, solver_iterations=2)),
+              "default": (np.ones((5, 2)), PH)}
+  deepest = {name: drive(pose, wheels, 30, physics)[1].min()
+             for name, (wheels, physics) in settings.items()}
   assert -MAX_OVERLAP_M < deepest["5, one"] < 0
   assert deepest["3, one"] < -MAX_OVERLAP_M
   assert deepest["3, two"] > -0.6 * MAX_OVERLAP_M
+  assert -MAX_OVERLAP_M < deepest["default"] < 0
 
 
 def test_keeping_the_deepest_contacts_changes_nothing_while_they_cover_every_touch():
@@ -91,7 +97,8 @@ def test_keeping_the_deepest_contacts_changes_nothing_while_they_cover_every_tou
 
 
 def test_a_contact_margin_starts_the_push_before_the_bodies_touch():
-  # Head-on at full speed with 3 substeps the robots close 5 mm a substep, so how deep they meet
+  # Head-on at Table 3.3's 0.075 m/s (half the default v_max), one Newton iteration and 3
+  # substeps, the robots close 5 mm a substep, so how deep they meet
   # depends on where the last substep before touching falls; eight start offsets cover it. A
   # margin of 2 mm makes the contact act from a 2 mm gap on: never deeper, and the deepest of
   # the eight shallower by most of the margin.
@@ -101,7 +108,8 @@ def test_a_contact_margin_starts_the_push_before_the_bodies_touch():
     gaps = []
     for offset in np.linspace(0, 0.005, 8, endpoint=False):
       pose = [[0.3 - offset, 0.6, 0.0], [0.7, 0.6, np.pi], [0.5 + offset, 0.0, np.pi]]
-      gaps.append(drive(pose, np.ones((3, 2)), 40, Physics(**three, contact_margin=margin))[1].min())
+      gaps.append(drive(pose, np.full((3, 2), 0.5), 40,
+                        Physics(**three, contact_margin=margin, solver_iterations=1))[1].min())
     deepest[margin] = np.array(gaps)
   assert deepest[0.0].min() < -0.004  # without it, the worst phase nearly meets the bound
   assert (deepest[0.002] >= deepest[0.0] - 1e-5).all()

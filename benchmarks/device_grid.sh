@@ -1,0 +1,23 @@
+#!/usr/bin/env bash
+# One device call of the full grid (issue 19) that, on a machine's first call, measures issue 16's
+# headline first: the 10-robot goal-search rate at 10,000 steps (batch 8,192, default physics),
+# then the sweep starts (benchmarks/device_sweep.sh) and the NumPy + MuJoCo C reference runs on
+# all CPU cores beside it, once the sweep's first compile is done. Later calls on the same warm
+# machine only wait on the sweep. Everything lands in $OUT (bench/, bench.log, sweep.tgz).
+# Usage (on the device): bash benchmarks/device_grid.sh WAIT COMMIT
+WAIT=${1:-480}
+LIVE=${SWARMJAX_LIVE:-/tmp/live}
+mkdir -p "$LIVE" "$OUT/bench"
+if [ ! -f "$LIVE/bench.done" ]; then
+  source benchmarks/device_setup.sh || exit 1
+  export SWARMJAX_GIT_COMMIT=${2:-unknown} SWARMJAX_SKIP_SETUP=1
+  timeout 200 python3 benchmarks/bench.py --out "$OUT/bench" --batch 8192 --steps 10000 2>&1 \
+    | grep -v -i warp | tee "$OUT/bench.log"
+  touch "$LIVE/bench.done"
+  (sleep 60; JAX_PLATFORMS=cpu timeout 120 python3 benchmarks/bench_reference.py --steps 1000 \
+     --out "$OUT/bench" >>"$OUT/bench.log" 2>&1) &
+else
+  export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1 SWARMJAX_SKIP_SETUP=1
+fi
+bash benchmarks/device_sweep.sh "$WAIT" "$2"
+wait
