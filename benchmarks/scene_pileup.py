@@ -4,8 +4,9 @@ bodies meet under each physics setting, and is one Newton iteration converged th
     python benchmarks/scene_pileup.py --robots 5 8 --seconds 6 [--param v_max=0.15]
 
 Prints, per setting and line length, the deepest overlap of any pair at any substep and the
-pair that made it (0 is the robot next to the nest). One iteration is converged where its row
-matches the row with four iterations and four line-search steps.
+pair that made it (0 is the robot next to the nest). A setting is converged where its row
+matches the row with four iterations and four line-search steps. The substeps are MJX's own
+(``mjx.step``), which the default diagonal step reproduces to 1e-5 m (tests/test_world.py).
 """
 
 import argparse
@@ -25,26 +26,35 @@ from swarmjax.config import Params, Physics, Setup  # noqa: E402
 
 T_CONTROL = Params().t_control
 SUBSTEPS = {s: dict(substeps=s, timestep=T_CONTROL / s) for s in (3, 4, 6, 7)}
-# (label, physics): each a record; add one to measure another setting.
+# (label, physics): each a record; add one to measure another setting. Iterations and margin are
+# named in every label: the defaults moved from one iteration and no margin to two and 2 mm
+# (2026-12-20).
+ONE, BARE = dict(solver_iterations=1), dict(contact_margin=0.0)
 SETTINGS = (
-    ("5 substeps (default)", Physics()),
-    ("5 substeps, 4+4 iterations", Physics(solver_iterations=4, ls_iterations=4)),
-    ("5 substeps, 2 iterations", Physics(solver_iterations=2)),
-    ("6 substeps", Physics(**SUBSTEPS[6])),
-    ("7 substeps", Physics(**SUBSTEPS[7])),
-    ("4 substeps", Physics(**SUBSTEPS[4])),
-    ("4 substeps, 4+4 iterations", Physics(**SUBSTEPS[4], solver_iterations=4, ls_iterations=4)),
-    ("4 substeps, margin 2 mm", Physics(**SUBSTEPS[4], contact_margin=0.002)),
-    ("4 substeps, margin 2 mm, 4+4 iterations",
-     Physics(**SUBSTEPS[4], contact_margin=0.002, solver_iterations=4, ls_iterations=4)),
-    ("3 substeps", Physics(**SUBSTEPS[3])),
-    ("3 substeps, 2 iterations", Physics(**SUBSTEPS[3], solver_iterations=2)),
-    ("3 substeps, margin 3 mm", Physics(**SUBSTEPS[3], contact_margin=0.003)),
-    ("3 substeps, margin 3 mm, 2 line-search steps",
-     Physics(**SUBSTEPS[3], contact_margin=0.003, ls_iterations=2)),
-    ("3 substeps, margin 3 mm, 2 iterations",
-     Physics(**SUBSTEPS[3], contact_margin=0.003, solver_iterations=2)),
-    ("3 substeps, margin 3 mm, 4+4 iterations",
+    ("5 substeps, 2 iterations, margin 2 mm (default)", Physics()),
+    ("5 substeps, 3 iterations, margin 2 mm", Physics(solver_iterations=3)),
+    ("5 substeps, 4+4 iterations, margin 2 mm", Physics(solver_iterations=4, ls_iterations=4)),
+    ("5 substeps, 1 iteration, margin 2 mm", Physics(**ONE)),
+    ("5 substeps, 2 iterations, no margin", Physics(**BARE)),
+    ("5 substeps, 4+4 iterations, no margin",
+     Physics(**BARE, solver_iterations=4, ls_iterations=4)),
+    ("5 substeps, 1 iteration, no margin", Physics(**ONE, **BARE)),
+    ("6 substeps, 2 iterations, no margin", Physics(**SUBSTEPS[6], **BARE)),
+    ("6 substeps, 1 iteration, no margin", Physics(**SUBSTEPS[6], **ONE, **BARE)),
+    ("7 substeps, 1 iteration, no margin", Physics(**SUBSTEPS[7], **ONE, **BARE)),
+    ("4 substeps, 1 iteration, no margin", Physics(**SUBSTEPS[4], **ONE, **BARE)),
+    ("4 substeps, 4+4 iterations, no margin",
+     Physics(**SUBSTEPS[4], **BARE, solver_iterations=4, ls_iterations=4)),
+    ("4 substeps, 1 iteration, margin 2 mm", Physics(**SUBSTEPS[4], **ONE)),
+    ("4 substeps, 4+4 iterations, margin 2 mm",
+     Physics(**SUBSTEPS[4], solver_iterations=4, ls_iterations=4)),
+    ("3 substeps, 1 iteration, no margin", Physics(**SUBSTEPS[3], **ONE, **BARE)),
+    ("3 substeps, 2 iterations, no margin", Physics(**SUBSTEPS[3], **BARE)),
+    ("3 substeps, 1 iteration, margin 3 mm", Physics(**SUBSTEPS[3], **ONE, contact_margin=0.003)),
+    ("3 substeps, 1 iteration, margin 3 mm, 2 line-search steps",
+     Physics(**SUBSTEPS[3], **ONE, contact_margin=0.003, ls_iterations=2)),
+    ("3 substeps, 2 iterations, margin 3 mm", Physics(**SUBSTEPS[3], contact_margin=0.003)),
+    ("3 substeps, 4+4 iterations, margin 3 mm",
      Physics(**SUBSTEPS[3], contact_margin=0.003, solver_iterations=4, ls_iterations=4)),
 )
 
@@ -87,7 +97,7 @@ def main() -> None:
   args = ap.parse_args()
   params = Params(**parse_overrides(args.param, Params, "param"))
   print(params if args.param else "default Params")
-  print(f"{'setting':44s}" + "".join(f"{f'{n} robots: mm, pair':>24s}" for n in args.robots))
+  print(f"{'setting':58s}" + "".join(f"{f'{n} robots: mm, pair':>24s}" for n in args.robots))
   for label, physics in (s for s in SETTINGS if args.match in s[0]):
     cells = []
     for n in args.robots:
@@ -95,7 +105,7 @@ def main() -> None:
       t, k = np.unravel_index(np.argmin(gaps), gaps.shape)
       a, b = sorted(bodies[k])  # the nest (n) second
       cells.append(f"{-1e3 * gaps[t, k]:8.2f}  {a}-{'nest' if b == n else b}")
-    print(f"{label:44s}" + "".join(f"{c:>24s}" for c in cells), flush=True)
+    print(f"{label:58s}" + "".join(f"{c:>24s}" for c in cells), flush=True)
 
 
 if __name__ == "__main__":

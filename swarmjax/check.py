@@ -1,5 +1,6 @@
 """Checks a finished sweep folder against the config recorded in it: every setup table holds
-each trial of that config exactly once, the values lie in their ranges, NaN trials are counted,
+each trial of that config exactly once, the values lie in their ranges (a trial's deepest overlap
+within the bound, ``config.MAX_OVERLAP_M``), NaN trials are counted,
 and ``summary.csv`` is what the tables summarise to. With ``partial``, a sweep in progress is
 checked as far as it has run: missing tables, ``.chunks/`` and a missing summary are counted,
 not problems.
@@ -16,6 +17,7 @@ import pandas as pd
 
 from swarmjax import schema
 from swarmjax.codes import State
+from swarmjax.config import MAX_OVERLAP_M
 from swarmjax.summary import summarize
 from swarmjax.design import EXPERIMENTS, SweepConfig
 from swarmjax.storage import normalized_config, read_csv_metadata, read_metadata, stored_config
@@ -118,7 +120,7 @@ def _check_table(frame: pd.DataFrame, spec, config: SweepConfig, expected: pd.Da
   horizon = config.steps * config.params.t_control * (1 + 1e-6)
   ranges = {"n_chains": (0, spec.n_robots), "chain_length": (0, spec.n_robots),
             "max_distance_m": (0.0, np.inf), "completion_time_s": (0.0, horizon),
-            "max_penetration_m": (0.0, np.inf)}
+            "max_penetration_m": (0.0, MAX_OVERLAP_M)}
   for column, (low, high) in ranges.items():
     values = good[column].to_numpy(float)
     bad = int((~np.isfinite(values) | (values < low) | (values > high)).sum())

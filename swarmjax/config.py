@@ -209,7 +209,7 @@ TRANSMISSIONS = ("mjx", "planar")
 # Physics fields whose behaviour, before the field existed, was not its default of now: a
 # manifest or table that predates one is read with this value.
 PHYSICS_BEFORE_ITS_FIELD = {"matmul_precision": "default", "mass_matrix": "recomputed",
-                            "transmission": "mjx"}
+                            "transmission": "mjx", "contact_margin": 0.0}
 # Contact rows the diagonal step's unrolled solve takes at most (its graph grows as rows^3 / 6).
 MAX_DIAGONAL_ROWS = 16
 
@@ -246,8 +246,11 @@ class Physics:
   # Contact margin (m): two bodies start pushing apart once their gap falls below it, so an
   # impact that the softened contacts of a long timestep cannot stop in time (MuJoCo keeps a
   # contact's time constant at least two timesteps) ends shallower. 0 is MuJoCo's default.
-  # Each geom carries half of it: MuJoCo C and MJX both add a pair's two geom margins.
-  contact_margin: float = 0.0
+  # Each geom carries half of it: MuJoCo C and MJX both add a pair's two geom margins. At the
+  # default v_max two robots meeting head-on close 6 mm a substep and, with no margin, overlap
+  # by up to 5.9 mm (the phase of their last substep apart decides; tests/test_world.py): 2 mm
+  # keeps them within 3.9 mm. The first grid and the partial grid of b9578e3 ran without one.
+  contact_margin: float = 0.002
   # JAX matmul precision of MJX's products (mass matrix, contact Jacobians, the Newton Hessian):
   # "default" lets H100/H200 use TF32 (10-bit mantissa), "highest" is float32 throughout; the
   # same on CPU. benchmarks/NOTES.md ("TF32") has what each gives on the GPU.
@@ -329,7 +332,8 @@ class Physics:
   def v1(cls) -> "Physics":
     """The physics the first full grid (results/sweep-v1) was made with: MJX's own step, one
     Newton iteration."""
-    return cls(mass_matrix="recomputed", transmission="mjx", solver_iterations=1)
+    return cls(mass_matrix="recomputed", transmission="mjx", solver_iterations=1,
+               contact_margin=0.0)
 
   def check(self, params: Params) -> None:
     """The substeps must add up to one control step."""

@@ -18,6 +18,7 @@ from swarmjax.storage import read_csv_metadata, read_metadata, read_trials, stor
 
 SMOKE = os.path.join(os.path.dirname(__file__), "..", "results", "smoke")
 FULL_GRID_V1 = os.path.join(os.path.dirname(__file__), "..", "results", "sweep-v1")
+NO_MARGIN = os.path.join(os.path.dirname(__file__), "..", "results", "sweep-v2-no-margin")
 TABLE = "chain_formation-moving-n5.parquet"
 
 
@@ -138,12 +139,24 @@ def test_a_table_with_an_unreadable_config_is_reported_not_raised(sweep_copy):
   assert any("another config" in p for p in check_sweep(sweep_copy).problems)
 
 
+def test_the_calibrated_models_partial_grid_is_sound_but_for_two_trials_past_the_bound():
+  """results/sweep-v2-no-margin: 18 of the 24 setups with the calibrated defaults, run before
+  the contact margin; the check finds each trial once and no NaN, and names the two goal-search
+  trials whose deepest overlap passed the 5 mm bound."""
+  found = check_sweep(NO_MARGIN, partial=True)
+  assert (found.n_setups, found.n_trials, found.n_missing, found.n_nan) == (18, 180_000, 6, 0)
+  assert found.problems == ["goal_search-aligning-d180: 2 value(s) of max_penetration_m "
+                            "outside [0.0, 0.005]"]
+  assert stored_config(NO_MARGIN) == SweepConfig(
+      physics=Physics(contact_margin=0.0)).to_json()
+
+
 def test_the_readmes_command_for_the_first_grids_config_gives_it():
   args = cli.build_parser().parse_args(
       ["sweep", "--model", "leave_rule=only_previous", "--model", "joiner_motion=away",
        "--param", "v_max=0.075", "--param", "camera_colour_noise=0.01", "--param",
        "g_mp_last=0.7", "--physics", "mass_matrix=recomputed", "--physics", "transmission=mjx",
-       "--physics", "solver_iterations=1"])
+       "--physics", "solver_iterations=1", "--physics", "contact_margin=0"])
   assert cli.sweep_config(args).to_json() == stored_config(FULL_GRID_V1)
 
 
