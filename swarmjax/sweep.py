@@ -39,7 +39,10 @@ def auto_chunk(n_robots: int, params: Params, n_devices: int) -> int:
     memory = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
   n_obj = n_robots + 2
   per_trial = 8 * n_robots * params.camera_bins * n_obj * 4 + 256 * 1024  # bytes, generous
-  cap = 8192 if device.platform == "gpu" else 128
+  # On a GPU, 10,000 trials (a whole setup of the full design in one chunk): the rate grows with
+  # the batch up to 8,192 and no further (README, batch table), and with two chunks of 5,000 the
+  # grid ran at 180 trials/s against 192.6 at 8,192 (benchmarks/NOTES.md, b9578e3).
+  cap = 10_000 if device.platform == "gpu" else 128
   fit = int(0.5 * memory / per_trial)
   per_device = max(1, min(cap, fit))
   return per_device * n_devices
