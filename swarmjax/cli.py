@@ -173,6 +173,15 @@ def build_parser() -> argparse.ArgumentParser:
   check.add_argument("--partial", action="store_true",
                      help="a sweep in progress: check the tables there are, count the missing")
 
+  compare = sub.add_parser(
+      "compare", help="two sweep folders setup by setup: grid means of each measure, their "
+      "difference, and the share of pairs whose cells agree within --sigmas combined SEs",
+      formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+  compare.add_argument("a", help="sweep folder A (the baseline)")
+  compare.add_argument("b", help="sweep folder B (differences are B - A)")
+  compare.add_argument("--sigmas", type=float, default=3.0, help="agreement band in SEs")
+  compare.add_argument("--out", help="also write the table here (CSV)")
+
   cal = sub.add_parser(
       "calibrate", formatter_class=argparse.ArgumentDefaultsHelpFormatter,
       help="chain formation at reduced size for model variants, scored against the thesis",
@@ -314,6 +323,8 @@ def main(argv=None) -> int:
       print(write_report(args.dir))
     elif args.command == "check":
       return check(args.dir, args.partial)
+    elif args.command == "compare":
+      compare(args)
     elif args.command == "snapshot":
       snapshot(args)
     elif args.command == "calibrate":
@@ -346,6 +357,29 @@ def check(out_dir: str, partial: bool = False) -> int:
           f"compile {found.compile_s:.0f} s + run {found.run_s:.0f} s "
           f"({found.n_trials / max(found.run_s, 1e-9):.1f} trials/s while running)")
   return 0 if found.ok else 1
+
+
+def compare(args) -> None:
+  """Prints (and with --out writes) summary.compare_grids of two sweep folders."""
+  from swarmjax.storage import read_trials
+  from swarmjax.summary import compare_grids
+  for folder in (args.a, args.b):
+    if not os.path.isdir(folder):
+      raise ValueError(f"{folder!r} is not a folder")
+  if args.sigmas <= 0:
+    raise ValueError(f"--sigmas must be > 0, got {args.sigmas}")
+  table = compare_grids(read_trials(args.a), read_trials(args.b), args.sigmas)
+  if table.empty:
+    raise ValueError(f"{args.a!r} and {args.b!r} share no setup")
+  if args.out:
+    table.to_csv(args.out, index=False)
+  print(f"B = {args.b} against A = {args.a}; difference B - A of the grid means (SE); "
+        f"'within': share of pairs whose cells differ by at most {args.sigmas:g} SE\n")
+  print("| setup | measure | A | B | difference | within |")
+  print("|---|---|---|---|---|---|")
+  for r in table.itertuples():
+    print(f"| {r.setup_id} | {r.label} | {r.mean_a:.4g} | {r.mean_b:.4g} | "
+          f"{r.difference:+.3g} ({r.se:.2g}) | {r.within:.0%} of {r.pairs} |")
 
 
 def goal_check(config, out: str, n_seeds: int) -> None:

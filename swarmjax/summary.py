@@ -61,3 +61,28 @@ def summarize(trials: pd.DataFrame) -> pd.DataFrame:
     row["max_penetration_m"] = group["max_penetration_m"].max()
     rows.append(row)
   return pd.DataFrame(rows)
+
+
+def compare_grids(a: pd.DataFrame, b: pd.DataFrame, sigmas: float = 3.0) -> pd.DataFrame:
+  """Two sweeps' trial tables, setup by setup (those in both) and measure by measure (each
+  experiment's ``measures``): the grid means of ``a`` and ``b`` (over the pairs both hold), the
+  difference b - a with its SE, and the share of pairs whose cell means differ by at most
+  ``sigmas`` combined SEs (a pair whose both cells have no spread counts when they agree). NaN
+  trials are left out."""
+  rows = []
+  a, b = a[~a["nan"].astype(bool)], b[~b["nan"].astype(bool)]
+  for setup_id in sorted(set(a["setup_id"]) & set(b["setup_id"])):
+    ta, tb = a[a["setup_id"] == setup_id], b[b["setup_id"] == setup_id]
+    for column, label in EXPERIMENTS[ta["experiment"].iloc[0]].measures:
+      ga, gb = (t.groupby(PAIR_COLUMNS)[column].agg(["mean", "var", "count"]) for t in (ta, tb))
+      cells = ga.merge(gb, left_index=True, right_index=True, suffixes=("_a", "_b"))
+      if cells.empty:
+        continue
+      se = np.sqrt(cells["var_a"] / cells["count_a"] + cells["var_b"] / cells["count_b"])
+      diff = cells["mean_b"] - cells["mean_a"]
+      within = (diff.abs() <= sigmas * se) | ((se == 0) & (diff == 0))
+      rows.append({"setup_id": setup_id, "measure": column, "label": label,
+                   "mean_a": cells["mean_a"].mean(), "mean_b": cells["mean_b"].mean(),
+                   "difference": diff.mean(), "se": float(np.sqrt((se**2).sum())) / len(cells),
+                   "pairs": len(cells), "within": float(within.mean())})
+  return pd.DataFrame(rows)

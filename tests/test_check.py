@@ -11,7 +11,7 @@ import pytest
 from swarmjax import cli
 from swarmjax.check import check_sweep
 from swarmjax.config import Model, Params, Physics
-from swarmjax.summary import summarize
+from swarmjax.summary import compare_grids, summarize
 from swarmjax.design import SweepConfig
 from swarmjax.storage import read_csv_metadata, read_metadata, read_trials, stored_config, \
   write_csv, write_parquet
@@ -195,3 +195,16 @@ def test_the_best_pair_is_chosen_on_the_even_seeds_and_reported_on_the_odd_ones(
   assert pair == (0.1, 0.01)  # best on the even seeds, though not on the odd ones
   assert set(held_out["seed"]) == {1, 3, 5, 7, 9}
   assert held_out["success"].mean() == pytest.approx(0.2)
+
+
+def test_compare_finds_a_grid_equal_to_itself_and_names_the_setup_that_changed(sweep_copy, capsys):
+  same = compare_grids(read_trials(SMOKE), read_trials(sweep_copy))
+  assert len(same) == 4 and (same.difference == 0).all() and (same.within == 1).all()
+  rewrite(sweep_copy, lambda f: f.assign(n_chains=f.n_chains + 3))  # chain formation only
+  changed = compare_grids(read_trials(SMOKE), read_trials(sweep_copy)).set_index(
+      ["setup_id", "measure"])
+  assert changed.loc[("chain_formation-moving-n5", "n_chains"), "difference"] == pytest.approx(3)
+  assert changed.loc[("chain_formation-moving-n5", "n_chains"), "within"] == 0
+  assert (changed.drop(("chain_formation-moving-n5", "n_chains")).within == 1).all()
+  assert cli.main(["compare", SMOKE, sweep_copy]) == 0
+  assert "| chain_formation-moving-n5 | number of chains | 1.75 | 4.75 | +3 " in capsys.readouterr().out

@@ -1,6 +1,8 @@
 """Every `swarmjax` command of the README runs as written from a fresh clone: each one parses,
 each sweep passes the checks a sweep makes before any compute with its own --out (the committed
-folders must not block it), `check` runs as written, and the snapshot runs at a few steps."""
+folders must not block it), `check` runs as written (and finds the problem the README names, where
+it names one), the folders of `compare` and `calibrate --from-sweep` exist, and the snapshot runs
+at a few steps."""
 
 import os
 import re
@@ -28,6 +30,8 @@ def commands() -> list:
 
 
 COMMANDS = commands()
+# Folders the README shows with a problem that `check` must find (tests/test_check.py names it).
+CHECK_FINDS_A_PROBLEM = {"results/sweep-v2-no-margin"}
 
 
 def test_the_readme_has_the_commands_this_test_expects():
@@ -46,9 +50,13 @@ def test_each_readme_command_parses_and_passes_its_checks(argv, monkeypatch):
   elif args.command in ("report", "check"):
     assert os.path.isdir(args.dir), f"{args.dir} is not in the repository"
     if args.command == "check":
-      assert cli.main(list(argv)) == 0
+      assert cli.main(list(argv)) == (1 if args.dir in CHECK_FINDS_A_PROBLEM else 0)
+  elif args.command == "compare":
+    assert os.path.isdir(args.a) and os.path.isdir(args.b), f"{argv} names a missing folder"
   elif args.command == "calibrate" and args.score_only:
     assert os.path.isdir(args.out), f"{args.out} is not in the repository"
+  elif args.command == "calibrate" and args.from_sweep:
+    assert os.path.isdir(args.from_sweep), f"{args.from_sweep} is not in the repository"
 
 
 def test_the_readme_snapshot_runs_at_a_few_steps(tmp_path, monkeypatch):
