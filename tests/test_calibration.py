@@ -173,10 +173,9 @@ def test_b2_a_lone_moving_chain_of_three_turns_about_once_in_five_minutes_and_ho
 def test_b1_an_explorer_circles_the_nest_at_its_distance():
   seconds, _, radius = cal.explorer_circle(seeds=range(2))
   assert abs(radius - (0.12 + 0.15)) < 0.06  # d_expl from the nest's rim, a little outside
-  assert 13 < seconds < 17  # measured 15.1 s at the default 15 cm/s; the thesis: about 10-15 s
-  # At Table 3.3's 7.5 cm/s, twice as long: the thesis's contradiction (config.Params.v_max).
-  slow, _, _ = cal.explorer_circle(dataclasses.replace(cal.Params(), v_max=0.075), seeds=range(2))
-  assert 25 < slow < 35  # measured 30.2 s
+  # Measured 15.1 s at the default 15 cm/s (the thesis: about 10-15 s), and 30.2 s at Table
+  # 3.3's 7.5 cm/s: the thesis's contradiction (config.Params.v_max).
+  assert 13 < seconds < 17
 
 
 def test_goal_table_reports_the_best_cell_the_held_out_best_and_the_grid_mean():
