@@ -162,8 +162,8 @@ class CalibrationConfig:
 def _with_defaults(record: dict) -> dict:
   """``record`` (a manifest, its config under "config" or at the top) with the ``Physics`` and
   ``Model`` fields it predates filled in as the code that wrote it behaved (the defaults, or
-  ``config.PHYSICS_BEFORE_ITS_FIELD`` and ``config.MODEL_BEFORE_ITS_FIELD``): a folder written before a field existed resumes rather
-  than being refused."""
+  ``config.PHYSICS_BEFORE_ITS_FIELD`` and ``config.MODEL_BEFORE_ITS_FIELD``): a folder written
+  before a field existed resumes rather than being refused."""
   physics, model = (json.loads(json.dumps(dataclasses.asdict(d))) for d in (Physics(), Model()))
   physics.update(cfg.PHYSICS_BEFORE_ITS_FIELD)
   model.update(cfg.MODEL_BEFORE_ITS_FIELD)

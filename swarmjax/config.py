@@ -104,7 +104,7 @@ class Model:
 
 # Model fields whose default moved after records were written without them: such a record is read
 # with this value (what the code that wrote it did).
-MODEL_BEFORE_ITS_FIELD = {"joiner_motion": "away", "merge_distance": "body_gap"}
+MODEL_BEFORE_ITS_FIELD = {"joiner_motion": "away"}
 
 CHOICES = {"leave_rule": LEAVE_RULES, "joiner_give_up": JOINER_GIVE_UP,
            "member_alone": MEMBER_ALONE, "align_next": ALIGN_NEXT, "head_align": HEAD_ALIGN,
@@ -131,8 +131,9 @@ class Params:
   d_lost: float = 0.10
   d_merge: float = 0.03  # to a body gap by default (Model.merge_distance; docs/model.md)
   # Table 3.3 prints 0.075, but the thesis's own 10-15 s circle round the nest (B1) needs about
-  # twice that (a circle at d_expl is 1.7-1.9 m): 0.15 gives 15.1 s, and the calibration score
-  # 12 of 15 against 10 (docs/calibration.md, "Fourteenth round"). Moved for that contradiction.
+  # twice that (a circle at d_expl is 1.7-1.9 m): 0.15 gives 15.1 s, and with the circling joiner
+  # and g_mp_last below the calibration holds 13 of 15 claims against 10 (docs/calibration.md,
+  # "Fifteenth round"). Moved for that contradiction.
   v_max: float = 0.15
   t_control: float = 0.1
   g_ad: float = 5.0
@@ -142,7 +143,7 @@ class Params:
   g_me: float = 1.0
   # Move perpendicular of the moving strategy's last member: 3.4.3.2 prints 0.7, but with it a
   # lone chain of three turns twice in five minutes even at v_max 0.075, where the thesis reports
-  # once (B2), and longer chains fold; at the default v_max 0.175 turns it 0.79 times
+  # once (B2), and longer chains fold; at the default v_max, 0.175 turns it 0.79 times
   # (docs/calibration.md).
   g_mp_last: float = 0.175
   camera_bins: int = 360

@@ -166,8 +166,10 @@ class SweepConfig:
     physics = dict(d.pop("physics"))
     physics = {k: tuple(v) if isinstance(v, list) else v for k, v in physics.items()}
     physics = {**cfg.PHYSICS_BEFORE_ITS_FIELD, **physics}  # what tables made before them used
-    # Configs recorded before the model's readings were options used the first grid's.
-    model = Model(**{**cfg.MODEL_BEFORE_ITS_FIELD, **d.pop("model", dataclasses.asdict(Model.v1()))})
+    # Configs recorded before the model's readings were options used the first grid's; those
+    # recorded before a reading whose default moved used MODEL_BEFORE_ITS_FIELD's value.
+    model = d.pop("model", dataclasses.asdict(Model.v1()))
+    model = Model(**{**cfg.MODEL_BEFORE_ITS_FIELD, **model})
     return cls(params=Params(**d.pop("params")), physics=Physics(**physics), model=model,
                **{k: tuple(v) if isinstance(v, list) else v for k, v in d.items()})
 

@@ -227,7 +227,10 @@ def test_a_sweep_folder_is_scored_at_the_parameters_it_recorded(tmp_path, monkey
   asked = []
   monkeypatch.setattr(cal, "scenes", lambda params, physics, seeds: asked.append(
       (params, physics, seeds)) or {"B1": (14.0, 0.1, 0.3), "B2": (1.0, 0.05, 3)})
-  run = lambda *argv: cli.calibrate(cli.build_parser().parse_args(["calibrate", *argv]))  # noqa: E731
+
+  def run(*argv):
+    return cli.calibrate(cli.build_parser().parse_args(["calibrate", *argv]))
+
   scores = run("--from-sweep", smoke, "--out", str(tmp_path), "--b1-seeds", "3")
   config = SweepConfig.from_json(recorded_metadata(smoke)["config"])
   assert asked == [(config.params, config.physics, 3)]

@@ -207,4 +207,5 @@ def test_compare_finds_a_grid_equal_to_itself_and_names_the_setup_that_changed(s
   assert changed.loc[("chain_formation-moving-n5", "n_chains"), "within"] == 0
   assert (changed.drop(("chain_formation-moving-n5", "n_chains")).within == 1).all()
   assert cli.main(["compare", SMOKE, sweep_copy]) == 0
-  assert "| chain_formation-moving-n5 | number of chains | 1.75 | 4.75 | +3 " in capsys.readouterr().out
+  printed = capsys.readouterr().out
+  assert "| chain_formation-moving-n5 | number of chains | 1.75 | 4.75 | +3 " in printed
