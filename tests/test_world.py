@@ -46,46 +46,35 @@ def test_full_speed_collisions_stay_within_5mm():
   assert np.linalg.norm(xy[2]) > P.r_nest + P.r_sbot - MAX_OVERLAP_M
 
 
-@pytest.mark.parametrize("speed, iterations, margin",
-                         [(0.5, 1, 0.0), (1.0, PH.solver_iterations, PH.contact_margin)])
-def test_the_solver_iterations_are_converged_at_their_speed(speed, iterations, margin):
+def test_the_default_solver_iterations_are_converged_at_the_default_speed():
   # With frictionless (condim 1) contacts the solver's cost is nearly quadratic where contacts act,
-  # so few Newton steps with one line-search step land close to what 4 + 4 iterations reach:
-  # after 6 s of three robots pushing into each other and the nest, within 0.2 mm (a tenth of the
-  # reference comparison's tolerance). One iteration without a margin at Table 3.3's 0.075 m/s
-  # (half the default v_max: the earlier defaults), the default physics at the default v_max.
+  # so two Newton steps with one line-search step land close to what 4 + 4 iterations reach:
+  # after 6 s of three robots pushing into each other and the nest at the default v_max, within
+  # 0.2 mm (a tenth of the reference comparison's tolerance). (At Table 3.3's 0.075 m/s one
+  # iteration was: `benchmarks/scene_pileup.py --param v_max=0.075`, benchmarks/NOTES.md.)
   pose = [[0.3, 0.6, 0.0], [0.7, 0.6, np.pi], [0.5, 0.0, np.pi]]
-  wheels = np.array([[1.0, 1.0], [1.0, 0.8], [0.7, 1.0]]) * speed
-  few, gaps_few = drive(pose, wheels, 60, Physics(solver_iterations=iterations,
-                                                  contact_margin=margin))
-  four, gaps_four = drive(pose, wheels, 60, Physics(solver_iterations=4, ls_iterations=4,
-                                                    contact_margin=margin))
-  assert gaps_few.min() < margin  # contacts acted (from a gap of the margin on)
+  wheels = np.array([[1.0, 1.0], [1.0, 0.8], [0.7, 1.0]])
+  few, gaps_few = drive(pose, wheels, 60)
+  four, gaps_four = drive(pose, wheels, 60, dataclasses.replace(PH, solver_iterations=4,
+                                                                ls_iterations=4))
+  assert gaps_few.min() < PH.contact_margin  # contacts acted (from a gap of the margin on)
   np.testing.assert_allclose(np.asarray(few.qpos), np.asarray(four.qpos), atol=2e-4)
   np.testing.assert_allclose(gaps_few, gaps_four, atol=2e-4)
 
 
-def test_a_pileup_holds_the_bound_at_5_substeps_and_needs_two_iterations_at_3():
+def test_a_pileup_holds_the_bound_under_the_default_physics_and_the_first_grids():
   # Five robots in a line, 1 cm apart, drive at full speed into the nest: each contact is
-  # pushed by those behind it. At Table 3.3's 0.075 m/s, with no contact margin, and 5 substeps
-  # the line stays within the bound with one Newton iteration (which gives what 4 + 4 give:
-  # benchmarks/scene_pileup.py); at 3 substeps one iteration lets robots meet past 5 mm, and two
-  # do not. At the default v_max (0.15) the default physics (5 substeps, two iterations, 2 mm
-  # margin) holds it too.
+  # pushed by those behind it. The first grid's physics (one Newton iteration, no margin) at its
+  # 0.075 m/s, and the default physics (two iterations, 2 mm margin) at the default 0.15 m/s,
+  # keep the line within the bound. Other settings (3 and 4 substeps, one iteration at 0.15 m/s,
+  # which is not converged here) are measured by benchmarks/scene_pileup.py.
   y0 = P.r_nest + P.r_sbot + 0.02
   pose = [[0.0, y0 + i * (2 * P.r_sbot + 0.01), -np.pi / 2] for i in range(5)]
-  three = dict(substeps=3, timestep=P.t_control / 3)
-  half = np.full((5, 2), 0.5)  # 0.075 m/s
-  bare = dict(contact_margin=0.0)
-  settings = {"5, one": (half, Physics(solver_iterations=1, **bare)),
-              "3, one": (half, Physics(**three, solver_iterations=1, **bare)),
-              "3, two": (half, Physics(**three, solver_iterations=2, **bare)),
+  settings = {"v1": (np.full((5, 2), 0.5), Physics(solver_iterations=1, contact_margin=0.0)),
               "default": (np.ones((5, 2)), PH)}
   deepest = {name: drive(pose, wheels, 30, physics)[1].min()
              for name, (wheels, physics) in settings.items()}
-  assert -MAX_OVERLAP_M < deepest["5, one"] < 0
-  assert deepest["3, one"] < -MAX_OVERLAP_M
-  assert deepest["3, two"] > -0.6 * MAX_OVERLAP_M
+  assert -MAX_OVERLAP_M < deepest["v1"] < 0
   assert -MAX_OVERLAP_M < deepest["default"] < 0
 
 
