@@ -31,6 +31,9 @@ else
   if [ ! -d "$LIVE/results/sweep" ] && [ -d results/sweep ]; then
     cp -r results/sweep "$LIVE/results/"
   fi
+  # No sweep runs here now, so a lock in the folder came from another machine, whose pid may
+  # be a live process (or this sweep's own) here.
+  rm -f "$LIVE/results/sweep/.lock"
   rm -f "$LIVE/rc"
   export SWEEP_ARGS
   # shellcheck disable=SC2016  # expanded by the inner shell; SWEEP_ARGS is a list of options
@@ -44,7 +47,7 @@ sleep 1
 while running && [ $(($(date +%s) - start)) -lt "$WAIT" ]; do sleep 5; done
 running && echo "still running after ${WAIT} s" || echo "sweep process ended"
 tar czf "$OUT/sweep.tgz" --ignore-failed-read --warning=no-file-removed --warning=no-file-changed \
-  --exclude='*.tmp-*' -C "$LIVE" results/sweep
+  --exclude='*.tmp-*' --exclude=.lock -C "$LIVE" results/sweep
 grep -v -i warp "$LIVE/sweep.log" >"$OUT/sweep.log"
 tail -n 25 "$OUT/sweep.log"
 ls "$LIVE/results/sweep" "$LIVE"/results/sweep/.chunks/* 2>/dev/null | tr '\n' ' '
