@@ -18,4 +18,4 @@ run 60 $B --steps 300 --batch 1024 4096 10000
 run 70 $B --robots 5 20 40 --r-init 0.7 --steps 100 --batch 2048
 run 40 $B --steps 500 --batch 8192 --iterations 4 --ls-iterations 4
 run 70 python3 benchmarks/mjx_variants.py --batch 8192 --substeps 20 --only \
-  "Newton 4/4, eulerdamp on" "Newton 1/1 (default)" "no actuators, no hinge (nv = 2n)"
+  "Newton 4/4, eulerdamp on" "Newton 1/1, MJX's own step" "no actuators, no hinge (nv = 2n)"

@@ -30,7 +30,7 @@ piece 90 python3 benchmarks/equivalence.py --physics mass_matrix=recomputed \
 piece 60 $B --transmission mjx
 piece 60 $B --mass-matrix constant
 piece 45 python3 benchmarks/mjx_variants.py --batch 8192 --substeps 20 --only \
-  "Newton 1/1, MJX's own step" "constant mass matrix, MJX's transmission" \
+  "MJX's own step" "constant mass matrix, MJX's transmission" \
   "diagonal mass matrix, MJX's transmission" "diagonal, planar transmission (default)"
 piece 30 python3 benchmarks/kernel_count.py --batch 1024 --physics mass_matrix=recomputed \
   --physics transmission=mjx --out "$OUT/bench/kernels-mjx-own-step.json"

@@ -31,21 +31,23 @@ from swarmjax.trial import World, place_robots  # noqa: E402
 from swarmjax.world import mujoco, mjx  # noqa: E402
 
 
-# name: (Physics overrides, the MuJoCo <flag> element's attributes ("": swarmjax's own), drop the
-# actuators, drop the hinge, the substep function)
+# name: (Physics overrides of the default, the MuJoCo <flag> element's attributes ("": swarmjax's
+# own), drop the actuators, drop the hinge, the substep function). "Newton 1/1" names one
+# iteration and one line-search step (the default has two iterations since 2026-12-20).
+ONE = dict(solver_iterations=1, ls_iterations=1)
+MJX_OWN = dict(mass_matrix="recomputed", transmission="mjx")
 VARIANTS = {
     "Newton 4/4, eulerdamp on": (dict(solver_iterations=4, ls_iterations=4), 'eulerdamp="enable"',
                                  False, False, mjx.step),
     "Newton 4/4": (dict(solver_iterations=4, ls_iterations=4), "", False, False, mjx.step),
-    "Newton 1/1, MJX's own step": (dict(mass_matrix="recomputed", transmission="mjx"), "", False,
-                                    False, mjx.step),
-    "Newton 1/1, all 65 contacts": (dict(max_contacts=0, mass_matrix="recomputed",
-                                          transmission="mjx"), "", False, False, mjx.step),
-    "Newton 1/1, no warmstart": ({}, 'eulerdamp="disable" warmstart="disable"', False, False,
+    "MJX's own step": (MJX_OWN, "", False, False, mjx.step),
+    "Newton 1/1, MJX's own step": (dict(ONE, **MJX_OWN), "", False, False, mjx.step),
+    "Newton 1/1, all 65 contacts": (dict(ONE, max_contacts=0, **MJX_OWN), "", False, False,
+                                    mjx.step),
+    "Newton 1/1, no warmstart": (ONE, 'eulerdamp="disable" warmstart="disable"', False, False,
                                  mjx.step),
-    "CG 4/4": (dict(solver="CG", solver_iterations=4, ls_iterations=4, mass_matrix="recomputed",
-                    transmission="mjx"), "", False, False,
-               mjx.step),
+    "CG 4/4": (dict(solver="CG", solver_iterations=4, ls_iterations=4, **MJX_OWN), "", False,
+               False, mjx.step),
     "no actuators (forces applied)": ({}, "", True, False, mjx.step),
     "no actuators, no hinge (nv = 2n)": ({}, "", True, True, mjx.step),
     "constant mass matrix, MJX's transmission": ({}, "", False, False, world.constant_mass_step),

@@ -166,7 +166,7 @@ def test_run_resumes_from_its_chunks_and_refuses_another_config(tmp_path):
 
 def test_b2_a_lone_moving_chain_of_three_turns_about_once_in_five_minutes_and_holds():
   turns, _, connected = cal.chain_turns()
-  assert 0.6 < turns < 1.4  # the thesis: a whole circle; with g_mp_last 0.7 it makes about four
+  assert 0.6 < turns < 1.4  # the thesis: a whole circle; g_mp_last 0.7 made two at 7.5 cm/s
   assert connected == 3
 
 
