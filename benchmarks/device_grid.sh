@@ -4,15 +4,19 @@
 # then the sweep starts (benchmarks/device_sweep.sh) and the NumPy + MuJoCo C reference runs on
 # all CPU cores beside it, once the sweep's first compile is done. Later calls on the same warm
 # machine only wait on the sweep. Everything lands in $OUT (bench/, bench.log, sweep.tgz).
-# Usage (on the device): bash benchmarks/device_grid.sh WAIT COMMIT
+# GRID_BENCH=0 leaves the bench out (the sweep's own tables time the same setup at 10,000 steps),
+# for when the session's device time barely holds the grid; the reference still runs beside it.
+# Usage (on the device): [GRID_BENCH=0] bash benchmarks/device_grid.sh WAIT COMMIT
 WAIT=${1:-480}
 LIVE=${SWARMJAX_LIVE:-/tmp/live}
 mkdir -p "$LIVE" "$OUT/bench"
 if [ ! -f "$LIVE/bench.done" ]; then
   source benchmarks/device_setup.sh || exit 1
   export SWARMJAX_GIT_COMMIT=${2:-unknown} SWARMJAX_SKIP_SETUP=1
-  timeout 200 python3 benchmarks/bench.py --out "$OUT/bench" --batch 8192 --steps 10000 2>&1 \
-    | grep -v -i warp | tee "$OUT/bench.log"
+  if [ "${GRID_BENCH:-1}" != 0 ]; then
+    timeout 200 python3 benchmarks/bench.py --out "$OUT/bench" --batch 8192 --steps 10000 2>&1 \
+      | grep -v -i warp | tee "$OUT/bench.log"
+  fi
   touch "$LIVE/bench.done"
   (sleep 60; JAX_PLATFORMS=cpu timeout 120 python3 benchmarks/bench_reference.py --steps 1000 \
      --out "$OUT/bench" >>"$OUT/bench.log" 2>&1) &
