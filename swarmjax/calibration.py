@@ -161,18 +161,20 @@ class CalibrationConfig:
 
 def _with_defaults(record: dict) -> dict:
   """``record`` (a manifest, its config under "config" or at the top) with the ``Physics`` and
-  ``Model`` fields it predates filled in as the code that wrote it behaved (the defaults, or
-  ``config.PHYSICS_BEFORE_ITS_FIELD`` and ``config.MODEL_BEFORE_ITS_FIELD``): a folder written
-  before a field existed resumes rather than being refused."""
-  physics, model = (json.loads(json.dumps(dataclasses.asdict(d))) for d in (Physics(), Model()))
-  physics.update(cfg.PHYSICS_BEFORE_ITS_FIELD)
-  model.update(cfg.MODEL_BEFORE_ITS_FIELD)
+  ``Model`` fields it predates filled in as the code that wrote it behaved
+  (``config.as_recorded``): a folder written before a field existed resumes rather than being
+  refused."""
   config = dict(record.get("config", record))
   if "physics" in config:
-    config["physics"] = {**physics, **config["physics"]}
+    config["physics"] = _json(cfg.as_recorded(Physics, config["physics"]))
   if "variants" in config:
-    config["variants"] = [{**v, "model": {**model, **v["model"]}} for v in config["variants"]]
+    config["variants"] = [{**v, "model": _json(cfg.as_recorded(Model, v["model"]))}
+                          for v in config["variants"]]
   return {**record, "config": config} if "config" in record else config
+
+
+def _json(d: dict) -> dict:
+  return json.loads(json.dumps(d))  # tuples -> lists, as a record reads back
 
 
 def _own_folder(manifest: str, record: dict) -> None:

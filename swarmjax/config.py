@@ -386,6 +386,14 @@ class Setup:
              "raise r_init")
 
 
+def as_recorded(kind, recorded: dict) -> dict:
+  """Every field of ``kind`` (``Model`` or ``Physics``) for a record that may predate some: a
+  field it lacks takes the value the code that wrote it used (``MODEL_BEFORE_ITS_FIELD``,
+  ``PHYSICS_BEFORE_ITS_FIELD``, else the default), so such a record reads as it ran."""
+  before = {Model: MODEL_BEFORE_ITS_FIELD, Physics: PHYSICS_BEFORE_ITS_FIELD}[kind]
+  return {**dataclasses.asdict(kind()), **before, **recorded}
+
+
 def setup_id(experiment: str, strategy: str, n_robots: int,
              prey_label_cm: Optional[float] = None) -> str:
   """The name of a setup's table: ``chain_formation-moving-n10``, ``goal_search-static-d180``

@@ -165,12 +165,11 @@ class SweepConfig:
     d = dict(d)
     physics = dict(d.pop("physics"))
     physics = {k: tuple(v) if isinstance(v, list) else v for k, v in physics.items()}
-    physics = {**cfg.PHYSICS_BEFORE_ITS_FIELD, **physics}  # what tables made before them used
-    # Configs recorded before the model's readings were options used the first grid's; those
-    # recorded before a reading whose default moved used MODEL_BEFORE_ITS_FIELD's value.
-    model = d.pop("model", dataclasses.asdict(Model.v1()))
-    model = Model(**{**cfg.MODEL_BEFORE_ITS_FIELD, **model})
-    return cls(params=Params(**d.pop("params")), physics=Physics(**physics), model=model,
+    # Configs recorded before the model's readings were options used the first grid's; fields
+    # a config predates read as the code that wrote it ran (config.as_recorded).
+    model = Model(**cfg.as_recorded(Model, d.pop("model", dataclasses.asdict(Model.v1()))))
+    physics = Physics(**cfg.as_recorded(Physics, physics))
+    return cls(params=Params(**d.pop("params")), physics=physics, model=model,
                **{k: tuple(v) if isinstance(v, list) else v for k, v in d.items()})
 
 
