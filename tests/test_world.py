@@ -203,15 +203,16 @@ def test_a_constant_mass_matrix_gives_the_recomputed_trajectory():
 
 def test_a_diagonal_mass_matrix_gives_the_recomputed_trajectory():
   # The same collisions with the diagonal matrix's step (division, Woodbury through the contact
-  # rows, no damping refactorisation), at one and two Newton iterations, and with the closed-form
-  # transmission.
+  # rows, no damping refactorisation) and the closed-form transmission, at two Newton iterations
+  # (the default step, compiled once for the other tests too) and one. The planar transmission
+  # is MJX's own by the next test.
   pose = [[0.3, 0.6, 0.0], [0.7, 0.6, np.pi], [0.5, 0.0, np.pi]]
   wheels = [[1.0, 1.0], [1.0, 0.8], [0.7, 1.0]]
-  for iterations, transmission in ((1, "mjx"), (2, "mjx"), (1, "planar")):
+  for iterations in (2, 1):
     recomputed, gaps_recomputed = drive(pose, wheels, 60, Physics(solver_iterations=iterations,
                                                                   **MJX_OWN_STEP))
     diagonal, gaps_diagonal = drive(pose, wheels, 60, Physics(
-        solver_iterations=iterations, mass_matrix="diagonal", transmission=transmission))
+        solver_iterations=iterations, mass_matrix="diagonal", transmission="planar"))
     assert gaps_recomputed.min() < 0
     np.testing.assert_allclose(np.asarray(diagonal.qpos), np.asarray(recomputed.qpos), atol=1e-5)
     np.testing.assert_allclose(gaps_diagonal, gaps_recomputed, atol=1e-5)
@@ -220,11 +221,15 @@ def test_a_diagonal_mass_matrix_gives_the_recomputed_trajectory():
 def test_the_planar_transmission_is_mjx_s():
   # Physics.transmission="planar" against MJX's site Jacobians, in random poses of three robots.
   _, m = world.build_model(Setup(3, "static"), P, Physics(mass_matrix="constant"))
+
+  @jax.jit  # one compile, rather than dispatching MJX's kinematics op by op three times
+  def both(pose):
+    d = world.smooth.com_pos(m.model, world.smooth.kinematics(m.model, world.initial_data(m, pose)))
+    return world.planar_transmission(m.model, d), world.smooth.transmission(m.model, d)
+
   rng = np.random.default_rng(1)
   for _ in range(3):
-    d = world.initial_data(m, jnp.asarray(rng.uniform(-1, 1, (3, 3)) * [0.8, 0.8, 7], jnp.float32))
-    d = world.smooth.com_pos(m.model, world.smooth.kinematics(m.model, d))
-    ours, mjx_own = world.planar_transmission(m.model, d), world.smooth.transmission(m.model, d)
+    ours, mjx_own = both(jnp.asarray(rng.uniform(-1, 1, (3, 3)) * [0.8, 0.8, 7], jnp.float32))
     np.testing.assert_allclose(np.asarray(ours._impl.actuator_moment),
                                np.asarray(mjx_own._impl.actuator_moment), atol=1e-6)
     np.testing.assert_allclose(np.asarray(ours.actuator_length),
