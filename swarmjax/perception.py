@@ -76,10 +76,16 @@ def cast_rays(origin, heading, angles, scene: Scene, visible):
 
 def camera(index, pose, scene: Scene, params: Params) -> Objects:
   """Noise-free camera of robot ``index`` at ``pose`` (3,) = (x, y, heading)."""
-  n_obj = scene.centre.shape[0]
-  visible = scene.present & (jnp.arange(n_obj) != index)
+  visible = scene.present & (jnp.arange(scene.centre.shape[0]) != index)
   angles = ray_angles(params.camera_bins)
   ray_dist, ray_obj = cast_rays(pose[:2], pose[2], angles, scene, visible)
+  return objects_seen(ray_dist, ray_obj, angles, scene, params)
+
+
+def objects_seen(ray_dist, ray_obj, angles, scene: Scene, params: Params) -> Objects:
+  """Per object, from each ray's first hit ``cast_rays`` (R,) at ``angles`` (R,): the rays
+  that return it within the camera's range, their nearest distance and circular mean angle."""
+  n_obj = scene.centre.shape[0]
   returned = ray_dist <= params.d_camera
   hit = returned[:, None] & (ray_obj[:, None] == jnp.arange(n_obj)[None, :])  # (R, O)
   seen = hit.any(0)

@@ -1,0 +1,137 @@
+"""The camera written three other ways, against `perception.camera`: same outputs, other kernels.
+
+    python benchmarks/camera_variants.py --batch 8192 [--out results/bench]
+
+Issue 16's largest remaining cost is the camera (40% of the GPU step's kernel time, its three
+largest fusions the step's three largest kernels; benchmarks/NOTES.md). It does two passes over
+(rays x objects): each ray's first hit (a reduction over objects), then each object's rays (four
+reductions over rays: seen, nearest distance, the two sums of the circular mean). The variants
+change only how those passes are laid out for XLA:
+
+- ``rays minor``: the second pass as (objects, rays) masks reduced along their minor axis;
+- ``unrolled first hit``: the first pass as a chain of elementwise minima over the objects (one
+  loop kernel, no reduction), the second as committed;
+- ``unrolled, rays minor``: both.
+
+Every variant is checked against the committed camera on the same batch before it is timed:
+seen, distance and colour must be equal bit for bit, the bearing within 1e-5 rad (the sums over
+rays may round in another order). The batch is the rollout's first step (10 robots round the
+nest, the prey at 270 cm), timed as `stages.py` times its stages.
+"""
+
+import argparse
+import json
+import os
+import sys
+import time
+
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
+
+import jax  # noqa: E402
+import jax.numpy as jnp  # noqa: E402
+import numpy as np  # noqa: E402
+
+import swarmjax as sj  # noqa: E402
+from benchmarks.stages import batch_start, compiled_cost, timed  # noqa: E402
+from swarmjax.codes import Colour  # noqa: E402
+from swarmjax.perception import Objects, camera, cast_rays, objects_seen, ray_angles  # noqa: E402
+from swarmjax.trial import make_scene  # noqa: E402
+
+
+def first_hit_unrolled(origin, heading, angles, scene, visible):
+  """`perception.cast_rays` as elementwise minima over the objects, lowest index on ties."""
+  cos, sin = jnp.cos(heading + angles), jnp.sin(heading + angles)  # (R,)
+  best = jnp.full(angles.shape, jnp.inf, angles.dtype)
+  obj = jnp.zeros(angles.shape, jnp.int32)
+  for o in range(scene.centre.shape[0]):
+    rel = scene.centre[o] - origin
+    along = cos * rel[0] + sin * rel[1]
+    half_chord2 = scene.radius[o]**2 - (jnp.sum(rel**2) - along**2)
+    hit = visible[o] & (half_chord2 >= 0) & (along > 0)
+    d = jnp.where(hit, jnp.maximum(along - jnp.sqrt(jnp.maximum(half_chord2, 0.0)), 0.0), jnp.inf)
+    closer = d < best
+    best, obj = jnp.where(closer, d, best), jnp.where(closer, o, obj)
+  return best, obj
+
+
+def objects_seen_rays_minor(ray_dist, ray_obj, angles, scene, params) -> Objects:
+  """`perception.objects_seen` with its masks laid out (objects, rays), reduced along the rays."""
+  n_obj = scene.centre.shape[0]
+  returned = ray_dist <= params.d_camera
+  hit = returned[None, :] & (ray_obj[None, :] == jnp.arange(n_obj)[:, None])  # (O, R)
+  seen = hit.any(-1)
+  dist = jnp.min(jnp.where(hit, ray_dist[None, :], jnp.inf), axis=-1)
+  bearing = jnp.arctan2(jnp.sum(jnp.where(hit, jnp.sin(angles)[None, :], 0.0), axis=-1),
+                        jnp.sum(jnp.where(hit, jnp.cos(angles)[None, :], 0.0), axis=-1))
+  return Objects(seen=seen, dist=jnp.where(seen, dist, jnp.inf),
+                 bearing=jnp.where(seen, bearing, 0.0),
+                 colour=jnp.where(seen, scene.colour, Colour.NONE))
+
+
+def variant(first_hit, per_object):
+  """`perception.camera` with its two passes replaced."""
+  def cam(index, pose, scene, params) -> Objects:
+    visible = scene.present & (jnp.arange(scene.centre.shape[0]) != index)
+    angles = ray_angles(params.camera_bins)
+    ray_dist, ray_obj = first_hit(pose[:2], pose[2], angles, scene, visible)
+    return per_object(ray_dist, ray_obj, angles, scene, params)
+  return cam
+
+
+VARIANTS = {
+    "as committed": camera,
+    "rays minor": variant(cast_rays, objects_seen_rays_minor),
+    "unrolled first hit": variant(first_hit_unrolled, objects_seen),
+    "unrolled, rays minor": variant(first_hit_unrolled, objects_seen_rays_minor),
+}
+
+
+def main(argv=None):
+  parser = argparse.ArgumentParser(description=__doc__,
+                                   formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+  parser.add_argument("--robots", type=int, default=10)
+  parser.add_argument("--batch", type=int, default=256)
+  parser.add_argument("--repeats", type=int, default=7)
+  parser.add_argument("--out", default=None, help="folder for a JSON of the timings")
+  args = parser.parse_args(argv)
+  params, physics = sj.Params(), sj.Physics()
+  setup = sj.Setup(args.robots, "moving", params.prey_distance_for_label(270.0))
+  w, _, _, pose, ctrl, _, _ = batch_start(setup, params, physics, args.batch)
+
+  def batched(cam):
+    def one_trial(pose, ctrl):
+      scene = make_scene(pose, ctrl, w)
+      return jax.vmap(cam, in_axes=(0, 0, None, None))(jnp.arange(w.n_robots), pose, scene,
+                                                      params)
+    return jax.jit(jax.vmap(one_trial))
+
+  device = jax.devices()[0].device_kind
+  print(f"{device}: camera of {args.robots} robots, batch {args.batch}, per trial:")
+  reference = jax.device_get(batched(camera)(pose, ctrl))
+  rows = []
+  for name, cam in VARIANTS.items():
+    fn = batched(cam)
+    out = jax.device_get(fn(pose, ctrl))
+    for field in ("seen", "dist", "colour"):
+      np.testing.assert_array_equal(getattr(out, field), getattr(reference, field), err_msg=name)
+    np.testing.assert_allclose(out.bearing, reference.bearing, atol=1e-5, err_msg=name)
+    compiled, flops, nbytes = compiled_cost(fn, pose, ctrl)
+    t = timed(compiled, pose, ctrl, repeats=args.repeats) / args.batch
+    fusions = compiled.as_text().count(" fusion(")
+    rows.append({"variant": name, "us_per_trial": t * 1e6, "mflop_per_trial": flops / args.batch
+                 / 1e6, "kb_per_trial": nbytes / args.batch / 1e3, "fusions": fusions})
+    print(f"  {name:22s} {t * 1e6:9.3f} us  {flops / args.batch / 1e6:6.3f} MFLOP  "
+          f"{nbytes / args.batch / 1e3:7.1f} KB  {fusions:3d} fusions  (outputs as committed)")
+  if args.out:
+    os.makedirs(args.out, exist_ok=True)
+    stamp = time.strftime("%Y%m%dT%H%M%S")
+    path = os.path.join(args.out, f"camera_variants-{stamp}.json")
+    with open(path, "w") as f:
+      json.dump({"device": device, "robots": args.robots, "batch": args.batch,
+                 "commit": os.environ.get("SWARMJAX_GIT_COMMIT", "unknown"), "rows": rows},
+                f, indent=1)
+    print(f"wrote {path}")
+
+
+if __name__ == "__main__":
+  main()
