@@ -1,11 +1,13 @@
 #!/usr/bin/env bash
 # One device call of the full grid (issue 19) that, on a machine's first call, measures issue 16's
-# headline first: the 10-robot goal-search rate at 10,000 steps (batch 8,192, default physics),
-# then the sweep starts (benchmarks/device_sweep.sh) and the NumPy + MuJoCo C reference runs on
-# all CPU cores beside it, once the sweep's first compile is done. Later calls on the same warm
-# machine only wait on the sweep. Everything lands in $OUT (bench/, bench.log, sweep.tgz).
-# GRID_BENCH=0 leaves the bench out (the sweep's own tables time the same setup at 10,000 steps),
-# for when the session's device time barely holds the grid; the reference still runs beside it.
+# headline first: the 10-robot goal-search rate at 10,000 steps (batch 8,192, default physics)
+# and the camera's layouts (benchmarks/camera_variants.py, about a minute). Then the sweep
+# starts (benchmarks/device_sweep.sh), and the NumPy + MuJoCo C reference runs on all CPU cores
+# beside it once the sweep's first compile is done. Later calls on the same warm machine only
+# wait on the sweep. Everything lands in $OUT (bench/, bench.log, sweep.tgz).
+# GRID_BENCH=0 leaves both measurements out (the sweep's own tables time the same setup at
+# 10,000 steps), for when the session's device time barely holds the grid; the reference still
+# runs beside it.
 # Usage (on the device): [GRID_BENCH=0] bash benchmarks/device_grid.sh WAIT COMMIT
 WAIT=${1:-480}
 LIVE=${SWARMJAX_LIVE:-/tmp/live}
@@ -16,6 +18,8 @@ if [ ! -f "$LIVE/bench.done" ]; then
   if [ "${GRID_BENCH:-1}" != 0 ]; then
     timeout 200 python3 benchmarks/bench.py --out "$OUT/bench" --batch 8192 --steps 10000 2>&1 \
       | grep -v -i warp | tee "$OUT/bench.log"
+    timeout 150 python3 benchmarks/camera_variants.py --batch 8192 --out "$OUT/bench" 2>&1 \
+      | grep -v -i warp | tee -a "$OUT/bench.log"
   fi
   touch "$LIVE/bench.done"
   (sleep 60; JAX_PLATFORMS=cpu timeout 120 python3 benchmarks/bench_reference.py --steps 1000 \
