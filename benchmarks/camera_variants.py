@@ -115,13 +115,16 @@ def main(argv=None):
     for field in ("seen", "dist", "colour"):
       np.testing.assert_array_equal(getattr(out, field), getattr(reference, field), err_msg=name)
     np.testing.assert_allclose(out.bearing, reference.bearing, atol=1e-5, err_msg=name)
+    bearing_diff = float(np.abs(out.bearing - reference.bearing).max())
     compiled, flops, nbytes = compiled_cost(fn, pose, ctrl)
     t = timed(compiled, pose, ctrl, repeats=args.repeats) / args.batch
     fusions = compiled.as_text().count(" fusion(")
     rows.append({"variant": name, "us_per_trial": t * 1e6, "mflop_per_trial": flops / args.batch
-                 / 1e6, "kb_per_trial": nbytes / args.batch / 1e3, "fusions": fusions})
+                 / 1e6, "kb_per_trial": nbytes / args.batch / 1e3, "fusions": fusions,
+                 "max_bearing_difference_rad": bearing_diff})
     print(f"  {name:22s} {t * 1e6:9.3f} us  {flops / args.batch / 1e6:6.3f} MFLOP  "
-          f"{nbytes / args.batch / 1e3:7.1f} KB  {fusions:3d} fusions  (outputs as committed)")
+          f"{nbytes / args.batch / 1e3:7.1f} KB  {fusions:3d} fusions  bearing within "
+          f"{bearing_diff:.1e} rad")
   if args.out:
     os.makedirs(args.out, exist_ok=True)
     stamp = time.strftime("%Y%m%dT%H%M%S")
