@@ -153,10 +153,10 @@ class CalibrationConfig:
                                        "seed"])
 
   def to_json(self) -> dict:
-    return json.loads(json.dumps({
+    return _json({
         "variants": [v.to_json() for v in self.variants], "strategies": self.strategies,
         "robots": self.robots, "grid": self.grid, "seeds": self.seeds, "steps": self.steps,
-        "params": dataclasses.asdict(self.params), "physics": dataclasses.asdict(self.physics)}))
+        "params": dataclasses.asdict(self.params), "physics": dataclasses.asdict(self.physics)})
 
 
 def _with_defaults(record: dict) -> dict:
