@@ -63,6 +63,14 @@ MERGE_DISTANCE = (
     # every other distance of the thesis: at least r_sbot (5.9 cm) at contact, so a merge never
     # completes and only the attraction (eq. 3.7) acts
 )
+# Condition 1 (a join needs exactly one chain-member perceived) and the crowded give-up (a
+# joiner that perceives more than one) count...
+JOIN_COUNT = (
+    "with_nest",  # ...the nest as a chain-member: an explorer that sees the nest and a first
+    # member sees two, so it joins a first member only once the nest is out of view
+    "robots",  # ...lit robots only, and the nest only where no lit robot is in view (it is
+    # where a robot that perceives no chain connects itself)
+)
 # A positioned chain-member that perceives no robot and not the nest (condition 6)...
 MEMBER_ALONE = (
     "stays",  # ...keeps its place and its LEDs
@@ -76,7 +84,8 @@ class Model:
 
   leave_rule: condition 2, one of LEAVE_RULES; joiner_give_up: one of JOINER_GIVE_UP;
   member_alone: one of MEMBER_ALONE; align_next: one of ALIGN_NEXT; head_align: one of
-  HEAD_ALIGN; joiner_motion: one of JOINER_MOTION; merge_distance: one of MERGE_DISTANCE.
+  HEAD_ALIGN; joiner_motion: one of JOINER_MOTION; merge_distance: one of MERGE_DISTANCE;
+  join_count: one of JOIN_COUNT.
   """
 
   leave_rule: str = "tail_no_explorer"
@@ -86,6 +95,7 @@ class Model:
   head_align: str = "with_nest"
   joiner_motion: str = "circling"
   merge_distance: str = "body_gap"
+  join_count: str = "with_nest"
 
   def __post_init__(self):
     for name, choices in CHOICES.items():
@@ -99,7 +109,7 @@ class Model:
     """The readings the first full grid (results/sweep-v1) was made with (the project's first)."""
     return cls(leave_rule="only_previous", joiner_give_up="crowded_or_lost",
                member_alone="stays", align_next="closest", head_align="with_nest",
-               joiner_motion="away", merge_distance="body_gap")
+               joiner_motion="away", merge_distance="body_gap", join_count="with_nest")
 
 
 # Model fields whose default moved after records were written without them: such a record is read
@@ -108,7 +118,8 @@ MODEL_BEFORE_ITS_FIELD = {"joiner_motion": "away"}
 
 CHOICES = {"leave_rule": LEAVE_RULES, "joiner_give_up": JOINER_GIVE_UP,
            "member_alone": MEMBER_ALONE, "align_next": ALIGN_NEXT, "head_align": HEAD_ALIGN,
-           "joiner_motion": JOINER_MOTION, "merge_distance": MERGE_DISTANCE}
+           "joiner_motion": JOINER_MOTION, "merge_distance": MERGE_DISTANCE,
+           "join_count": JOIN_COUNT}
 
 STRATEGIES = tuple(STRATEGY_TERMS)
 GRID_PROBABILITIES = (0.001, 0.002, 0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0)

@@ -169,6 +169,14 @@ def neighbours(colour, objects: Objects) -> Neighbours:
                     same=seen & (perceived == colour), prev=prev, has_prev=has_prev)
 
 
+def counted_members(nb: Neighbours, objects: Objects, knobs: Knobs):
+  """(n_obj,) bool: the chain-members that condition 1 and the crowded give-up count
+  (``Model.join_count``): all of them, the nest included, or the lit robots alone where one is in
+  view (the nest otherwise)."""
+  robots = nb.member & (objects.colour != Colour.NEST)
+  return jnp.where(knobs.reads("join_count", "robots") & robots.any(), robots, nb.member)
+
+
 def wrap_angle(angle):
   """To (-pi, pi]."""
   return jnp.arctan2(jnp.sin(angle), jnp.cos(angle))
@@ -179,7 +187,7 @@ def conditions(ctrl: Controller, objects: Objects, nb: Neighbours, u, knobs: Kno
   """(len(Cond),) bool for one robot: its registers (scalars), perception (n_obj,), its
   neighbours for its current colour and the trial's knobs (scalars)."""
   seen, colour = objects.seen, objects.colour
-  n_members = nb.member.sum()
+  n_members = counted_members(nb, objects, knobs).sum()
   any_member, any_robot = nb.member.any(), nb.robot.any()
   prev, prev_seen = nb.prev, nb.has_prev
   # Model.merge_distance: the body gap, or the perceived distance (to the other's rim)
@@ -225,7 +233,8 @@ def transition(ctrl: Controller, objects: Objects, u, knobs: Knobs, step, params
   target = jnp.where(target == RESTORE_TARGET, ctrl.saved, target)
   state = jnp.where(fired, target, ctrl.state)
 
-  joined_member = jnp.argmax(nb.member)  # the one chain-member perceived when JOIN fires
+  # the one chain-member counted when JOIN fires
+  joined_member = jnp.argmax(counted_members(nb, objects, knobs))
   joins = effect == Effect.JOIN
   colour = jnp.where(joins, successor(objects.colour[joined_member]), ctrl.colour)
   unchains = (effect == Effect.UNCHAIN) | (effect == Effect.LOSE)

@@ -48,6 +48,26 @@ def test_cond1_not_with_two_members():
   assert step(robot(FE), seen, u=0.0).state == FE
 
 
+def test_join_count_robots_joins_the_one_lit_robot_beside_the_nest():
+  beside_nest = objects((NEST, Colour.NEST, 0.3, 0.0), (1, B, 0.3, 2.0))
+  new = step(robot(FE), beside_nest, u=0.0, join_count="robots")
+  assert new.state == CL and new.colour == G and new.anchor == 1
+  two_lit = objects((NEST, Colour.NEST, 0.3, 0.0), (1, B, 0.3, 2.0), (2, B, 0.4, -2.0))
+  assert step(robot(FE), two_lit, u=0.0, join_count="robots").state == FE
+  nest_alone = objects((NEST, Colour.NEST, 0.3, 0.0), (2, X, 0.2, 1.0))
+  new = step(robot(FE), nest_alone, u=0.0, join_count="robots")
+  assert new.state == CL and new.colour == B and new.anchor == NEST
+
+
+def test_join_count_robots_keeps_a_nest_joiner_that_sees_one_lit_member():
+  seen = objects((NEST, Colour.NEST, 0.2, 0.0), (1, B, 0.3, 2.0))
+  assert step(joining(B), seen).state == FE
+  kept = step(joining(B), seen, join_count="robots")
+  assert kept.state == CL and not kept.positioned
+  crowded = objects((NEST, Colour.NEST, 0.2, 0.0), (1, B, 0.3, 2.0), (2, G, 0.4, -2.0))
+  assert step(joining(B), crowded, join_count="robots").state == FE
+
+
 def test_cond1_not_for_backward_explorers():
   assert step(robot(BE), objects((1, B, 0.3, 0.0)), u=0.0).state == BE
 

@@ -174,20 +174,23 @@ class ReferenceTrial:
     p = self.p
     members = [o for o in seen if o.colour in (*CHAIN_COLOURS, Colour.NEST)]
     robots = [o for o in seen if o.colour in (Colour.EXPLORER, *CHAIN_COLOURS)]
+    # Model.join_count: what condition 1 and the crowded give-up count
+    lit_robots = [o for o in members if o.colour != Colour.NEST]
+    counted = lit_robots if self.options.join_count == "robots" and lit_robots else members
     state = robot.state
     if state in (FE, BE):
       if not members and not robots:
         robot.saved, robot.state = state, LR
       elif not members:
         robot.saved, robot.state = state, LC
-      elif state == FE and len(members) == 1 and u < self.p_ec:
+      elif state == FE and len(counted) == 1 and u < self.p_ec:
         robot.state, robot.positioned = CL, False
-        robot.colour = NEXT[members[0].colour]
+        robot.colour = NEXT[counted[0].colour]
       elif state == BE and any(o.colour == Colour.NEST for o in seen):
         robot.state = FE
     elif state == CL and not robot.positioned:
       previous = self.closest(self.previous_candidates(robot, seen))
-      crowded = len(members) > 1 and self.options.joiner_give_up == "crowded_or_lost"
+      crowded = len(counted) > 1 and self.options.joiner_give_up == "crowded_or_lost"
       if crowded or previous is None:
         robot.state = FE
       elif previous.dist >= p.d_chain:
