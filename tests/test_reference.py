@@ -45,3 +45,19 @@ def test_reference_agrees_with_jax_step_by_step(strategy):
     states = trace.ctrl.state[b]
     changes += int((states[1:AGREE_STEPS + 1] != states[:AGREE_STEPS]).sum())
   assert changes > 20  # the comparison covered real controller activity
+
+
+@pytest.mark.parametrize("join_count, joins", [("with_nest", False), ("robots", True)])
+def test_reference_join_count_beside_the_nest(join_count, joins):
+  # The rule of tests/test_controller.py in the reference's own branches: a forward explorer that
+  # sees the nest and one lit blue member joins it only when the nest is left out of the count.
+  from swarmjax.reference.numpy_sim import Perceived, Robot
+  setup = sj.Setup(3, "aligning")
+  pose = np.array([[0.4, 0.0, 0.0], [0.0, 0.4, 0.0], [-0.4, 0.0, 0.0]])
+  ref = ReferenceTrial(setup, sj.Params(), sj.Physics(), pose,
+                       model=sj.Model(join_count=join_count))
+  explorer = Robot()
+  seen = [Perceived(1, Colour.BLUE, 0.3, 2.0), Perceived(3, Colour.NEST, 0.3, 0.0)]
+  ref.transition(0, explorer, seen, 0.0)
+  assert (explorer.state == State.CHAIN_LAST) == joins
+  assert explorer.colour == (Colour.GREEN if joins else Colour.NONE)
