@@ -169,12 +169,12 @@ def neighbours(colour, objects: Objects) -> Neighbours:
                     same=seen & (perceived == colour), prev=prev, has_prev=has_prev)
 
 
-def counted_members(nb: Neighbours, objects: Objects, knobs: Knobs):
+def counted_members(nb: Neighbours, knobs: Knobs):
   """(n_obj,) bool: the chain-members that condition 1 and the crowded give-up count
   (``Model.join_count``): all of them, the nest included, or the lit robots alone where one is in
   view (the nest otherwise)."""
-  robots = nb.member & (objects.colour != Colour.NEST)
-  return jnp.where(knobs.reads("join_count", "robots") & robots.any(), robots, nb.member)
+  lit_robots = nb.member & nb.robot
+  return jnp.where(knobs.reads("join_count", "robots") & lit_robots.any(), lit_robots, nb.member)
 
 
 def wrap_angle(angle):
@@ -182,12 +182,13 @@ def wrap_angle(angle):
   return jnp.arctan2(jnp.sin(angle), jnp.cos(angle))
 
 
-def conditions(ctrl: Controller, objects: Objects, nb: Neighbours, u, knobs: Knobs,
+def conditions(ctrl: Controller, objects: Objects, nb: Neighbours, counted, u, knobs: Knobs,
                params: Params):
   """(len(Cond),) bool for one robot: its registers (scalars), perception (n_obj,), its
-  neighbours for its current colour and the trial's knobs (scalars)."""
+  neighbours for its current colour, the members it counts (``counted_members``) and the
+  trial's knobs (scalars)."""
   seen, colour = objects.seen, objects.colour
-  n_members = counted_members(nb, objects, knobs).sum()
+  n_members = counted.sum()
   any_member, any_robot = nb.member.any(), nb.robot.any()
   prev, prev_seen = nb.prev, nb.has_prev
   # Model.merge_distance: the body gap, or the perceived distance (to the other's rim)
@@ -224,7 +225,8 @@ def transition(ctrl: Controller, objects: Objects, u, knobs: Knobs, step, params
   Returns the new registers and the index of the table row that fired (-1: none).
   """
   nb = neighbours(ctrl.colour, objects)
-  cond = conditions(ctrl, objects, nb, u, knobs, params)
+  counted = counted_members(nb, knobs)
+  cond = conditions(ctrl, objects, nb, counted, u, knobs, params)
   fires = jnp.asarray(TABLE_FROM)[:, mode(ctrl)] & cond[jnp.asarray(TABLE_COND)]
   row = jnp.argmax(fires)
   fired = fires.any()
@@ -233,8 +235,7 @@ def transition(ctrl: Controller, objects: Objects, u, knobs: Knobs, step, params
   target = jnp.where(target == RESTORE_TARGET, ctrl.saved, target)
   state = jnp.where(fired, target, ctrl.state)
 
-  # the one chain-member counted when JOIN fires
-  joined_member = jnp.argmax(counted_members(nb, objects, knobs))
+  joined_member = jnp.argmax(counted)  # the one chain-member counted when JOIN fires
   joins = effect == Effect.JOIN
   colour = jnp.where(joins, successor(objects.colour[joined_member]), ctrl.colour)
   unchains = (effect == Effect.UNCHAIN) | (effect == Effect.LOSE)
