@@ -1,11 +1,13 @@
 #!/usr/bin/env bash
 # One device call of the full grid (issue 19) that, on a machine's first call, measures issue 16's
 # headline first: the 10-robot goal-search rate at 10,000 steps (batch 8,192, default physics)
-# and the camera's layouts (benchmarks/camera_variants.py, about a minute). Then the sweep
+# and the camera's layouts (benchmarks/camera_variants.py, about a minute), then the closed-form
+# contact rows against the default at 3,000 steps and their equivalence run (about two and a
+# half minutes). Then the sweep
 # starts (benchmarks/device_sweep.sh), and the NumPy + MuJoCo C reference runs on all CPU cores
 # beside it once the sweep's first compile is done. Later calls on the same warm machine only
 # wait on the sweep. Everything lands in $OUT (bench/, bench.log, sweep.tgz).
-# GRID_BENCH=0 leaves both measurements out (the sweep's own tables time the same setup at
+# GRID_BENCH=0 leaves these measurements out (the sweep's own tables time the same setup at
 # 10,000 steps), for when the session's device time barely holds the grid; the reference still
 # runs beside it.
 # Usage (on the device): [GRID_BENCH=0] bash benchmarks/device_grid.sh WAIT COMMIT
@@ -20,6 +22,14 @@ if [ ! -f "$LIVE/bench.done" ]; then
       | grep -v -i warp | tee "$OUT/bench.log"
     timeout 150 python3 benchmarks/camera_variants.py --batch 8192 --out "$OUT/bench" 2>&1 \
       | grep -v -i warp | tee -a "$OUT/bench.log"
+    # The closed-form contact rows (Physics.constraint="planar") against the default in the same
+    # call, then issue 16's equivalence rule for them (benchmarks/NOTES.md, "Closed-form rows").
+    for c in mjx planar; do
+      timeout 90 python3 benchmarks/bench.py --out "$OUT/bench" --batch 8192 --steps 3000 \
+        --constraint $c 2>&1 | grep -v -i warp | tee -a "$OUT/bench.log"
+    done
+    timeout 150 python3 benchmarks/equivalence.py --physics constraint=planar --seeds 500 \
+      --out "$OUT/bench" 2>&1 | grep -v -i warp | tee -a "$OUT/bench.log"
   fi
   touch "$LIVE/bench.done"
   (sleep 60; JAX_PLATFORMS=cpu timeout 120 python3 benchmarks/bench_reference.py --steps 1000 \

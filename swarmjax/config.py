@@ -218,10 +218,11 @@ MATMUL_PRECISIONS = ("default", "high", "highest")
 MJX_IMPLS = ("jax", "warp")
 MASS_MATRICES = ("recomputed", "constant", "diagonal")
 TRANSMISSIONS = ("mjx", "planar")
+CONSTRAINTS = ("mjx", "planar")
 # Physics fields whose behaviour, before the field existed, was not its default of now: a
 # manifest or table that predates one is read with this value.
 PHYSICS_BEFORE_ITS_FIELD = {"matmul_precision": "default", "mass_matrix": "recomputed",
-                            "transmission": "mjx", "contact_margin": 0.0}
+                            "transmission": "mjx", "contact_margin": 0.0, "constraint": "mjx"}
 # Contact rows the diagonal step's unrolled solve takes at most (its graph grows as rows^3 / 6).
 MAX_DIAGONAL_ROWS = 16
 
@@ -298,6 +299,12 @@ class Physics:
   # "planar" (the same moments in closed form, a rotation by each robot's heading; exact for
   # this scene's drive). "planar" needs a mass_matrix other than "recomputed" (MJX's own step).
   transmission: str = "planar"
+  # The constraint rows of the contacts: "mjx" (MJX's make_constraint: each contact point's
+  # Jacobian built over the body tree, every substep) or "planar" (the same rows in closed form:
+  # each robot's x and y slides take the contact normal, its hinge the normal's moment about
+  # the robot's centre; exact for this scene's frictionless sphere contacts, refused for any
+  # other model). Like "planar" transmission it needs a mass_matrix other than "recomputed".
+  constraint: str = "mjx"
 
   def __post_init__(self):
     require(self.impl in MJX_IMPLS, f"impl must be one of {MJX_IMPLS}, got {self.impl!r}")
@@ -313,6 +320,11 @@ class Physics:
     require(self.transmission == "mjx" or self.mass_matrix != "recomputed",
             f"mass_matrix='recomputed' runs MJX's own step, transmission included: it needs "
             f"transmission='mjx', got {self.transmission!r}")
+    require(self.constraint in CONSTRAINTS,
+            f"constraint must be one of {CONSTRAINTS}, got {self.constraint!r}")
+    require(self.constraint == "mjx" or self.mass_matrix != "recomputed",
+            f"mass_matrix='recomputed' runs MJX's own step, constraint rows included: it needs "
+            f"constraint='mjx', got {self.constraint!r}")
     require(self.mass_matrix != "diagonal" or 1 <= self.max_contacts <= MAX_DIAGONAL_ROWS,
             f"mass_matrix='diagonal' solves through the contact rows: it needs max_contacts in "
             f"[1, {MAX_DIAGONAL_ROWS}], got {self.max_contacts} (every candidate row: "

@@ -133,6 +133,8 @@ def build_model(setup: Setup, params: Params, physics: Physics):
   rest = mjx.make_data(model, device=device, impl=physics.impl, **sizes)
   if physics.mass_matrix == "diagonal":
     check_diagonal_mass(model)
+  if physics.constraint == "planar":
+    check_planar_constraint(model)
   if physics.mass_matrix != "recomputed":
     rest = with_mass_matrix(model, rest)
   return model, PhysicsModel(model=mjx_model, rest=rest)
@@ -173,26 +175,87 @@ def planar_transmission(m, d):
                          "_impl.actuator_moment": moment.reshape(m.nu, m.nv)})
 
 
-def _positions_and_actuation(m, d, transmission):
+def check_planar_constraint(model) -> None:
+  """Refuses a model that ``planar_constraint`` would get wrong: it needs every body to hang
+  from the world on an x slide, a y slide and a z hinge (in that order, the hinge through the
+  body's origin and centre of mass), frictionless (condim 1) contacts and no other constraint
+  (equality, joint limit, friction loss, tendon)."""
+  bodies = range(1, model.nbody)
+  planar = all(
+      model.body_parentid[b] == 0 and model.body_jntnum[b] == 3
+      and list(model.jnt_type[model.body_jntadr[b]:model.body_jntadr[b] + 3]) == [
+          mujoco.mjtJoint.mjJNT_SLIDE, mujoco.mjtJoint.mjJNT_SLIDE, mujoco.mjtJoint.mjJNT_HINGE]
+      and np.array_equal(model.jnt_axis[model.body_jntadr[b]:model.body_jntadr[b] + 3],
+                         np.eye(3))
+      and model.body_dofadr[b] == model.jnt_dofadr[model.body_jntadr[b]]
+      and not np.any(model.jnt_pos[model.body_jntadr[b] + 2]) and not np.any(model.body_ipos[b])
+      for b in bodies)
+  colliding = np.asarray(model.geom_contype) | np.asarray(model.geom_conaffinity)
+  other = (model.neq or model.ntendon or np.any(model.jnt_limited) or np.any(model.dof_frictionloss)
+           or np.any(model.geom_condim[colliding > 0] != 1) or model.npair or model.nexclude)
+  if not planar or other:
+    raise ValueError("Physics.constraint='planar' needs robots on x, y slides and a z hinge "
+                     "under the world, frictionless contacts and no other constraint; this model "
+                     "is not of that kind")
+
+
+def planar_constraint(m, d):
+  """``constraint.make_constraint`` for this scene's contacts, in closed form: a frictionless
+  contact's row is the normal applied to the contact point's Jacobian on each body, which here
+  is the normal on the body's x and y slides and its moment about the body's centre on the hinge
+  (``check_planar_constraint``), instead of a Jacobian built over the body tree for every
+  contact. Stiffness, damping and impedance are MJX's own (``constraint._kbi``). Equal to
+  MJX's rows up to float32 rounding (tests/test_world.py)."""
+  c = d._impl.contact  # (rows,) after collision: the max_contacts deepest candidates
+  body1, body2 = jnp.asarray(m.geom_bodyid)[c.geom[:, 0]], jnp.asarray(m.geom_bodyid)[c.geom[:, 1]]
+  normal = c.frame[:, 0, :]
+  column = jnp.arange(m.nv)
+
+  def on_body(body):  # (rows, nv): the normal on the body's three dofs; the world has none
+    arm = c.pos - d.xpos[body]
+    moment = normal[:, 1] * arm[:, 0] - normal[:, 0] * arm[:, 1]
+    first = jnp.asarray(m.body_dofadr)[body][:, None]
+    row = (jnp.where(column == first, normal[:, :1], 0.0)
+           + jnp.where(column == first + 1, normal[:, 1:2], 0.0)
+           + jnp.where(column == first + 2, moment[:, None], 0.0))
+    return jnp.where((body > 0)[:, None], row, 0.0)
+
+  pos = c.dist - c.includemargin
+  active = pos < 0
+  jac = (on_body(body2) - on_body(body1)) * active[:, None]
+  invweight0 = jnp.asarray(m.body_invweight0)[:, 0]
+  k, b, imp = jax.vmap(lambda solref, solimp, p: constraint._kbi(m, solref, solimp, p))(
+      c.solref, c.solimp, pos)
+  r = jnp.maximum((invweight0[body1] + invweight0[body2]) * (1 - imp) / imp, mujoco.mjMINVAL)
+  pos_aref = pos * active
+  return d.tree_replace({"_impl.efc_J": jac, "_impl.efc_D": 1 / r,
+                         "_impl.efc_aref": -b * (jac @ d.qvel) - k * imp * pos_aref,
+                         "_impl.efc_pos": pos_aref + c.includemargin,
+                         "_impl.efc_margin": c.includemargin,
+                         "_impl.efc_frictionloss": jnp.zeros_like(pos)})
+
+
+def _positions_and_actuation(m, d, transmission, constraint_rows):
   """MJX's position stages (kinematics, centres of mass, collision, constraint rows, the
   transmission) and the actuators' forces, where the mass matrix needs no update: the actuator
   velocities come straight from the moments, as ``com_vel`` is skipped."""
   d = smooth.kinematics(m, d)
   d = smooth.com_pos(m, d)
   d = collision_driver.collision(m, d)
-  d = constraint.make_constraint(m, d)
+  d = constraint_rows(m, d)
   d = transmission(m, d)
   d = d.tree_replace({"_impl.actuator_velocity": d._impl.actuator_moment @ d.qvel})
   return forward.fwd_actuation(m, d)
 
 
-def constant_mass_step(m, d, transmission=smooth.transmission):
+def constant_mass_step(m, d, transmission=smooth.transmission,
+                       constraint_rows=constraint.make_constraint):
   """``mjx.step`` (MJX 3.17's stages, Euler integrator) less ``crb`` and ``factor_m``, which
   only recompute the mass matrix, and ``com_vel``, ``passive`` and ``rne``, which only compute
   bias and passive forces: in this scene every centre of mass lies on its hinge axis and there is
   no gravity, damping or spring, so the matrix ``d`` carries (``with_mass_matrix``) holds in every
   state and those forces are zero."""
-  d = _positions_and_actuation(m, d, transmission)
+  d = _positions_and_actuation(m, d, transmission, constraint_rows)
   d = forward.fwd_acceleration(m, d)
   d = d.replace(qacc=d.qacc_smooth) if d._impl.efc_J.size == 0 else solver.solve(m, d)
   return forward.euler(m, d)
@@ -269,13 +332,14 @@ def _diagonal_newton_solve(m, d):
                          "_impl.efc_force": ctx.efc_force})
 
 
-def diagonal_mass_step(m, d, transmission=smooth.transmission):
+def diagonal_mass_step(m, d, transmission=smooth.transmission,
+                       constraint_rows=constraint.make_constraint):
   """``constant_mass_step`` for a diagonal mass matrix (``check_diagonal_mass``): the smooth
   acceleration is a division (of the actuators' and applied joint forces: swarmjax never sets
   ``xfrc_applied``), the Newton step's linear solve goes through the contact rows
   (``_woodbury_gradient``), and the Euler step adds ``dt * qacc`` without refactoring ``M`` for
   damping, which is zero. Equal to MJX's step up to float32 rounding (tests/test_world.py)."""
-  d = _positions_and_actuation(m, d, transmission)
+  d = _positions_and_actuation(m, d, transmission, constraint_rows)
   qfrc_smooth = d.qfrc_actuator + d.qfrc_applied  # no Cartesian force is applied in this scene
   d = d.replace(qfrc_smooth=qfrc_smooth, qacc_smooth=qfrc_smooth / jnp.diagonal(d._impl.M))
   d = d.replace(qacc=d.qacc_smooth) if d._impl.efc_J.size == 0 else _diagonal_newton_solve(m, d)
@@ -283,9 +347,11 @@ def diagonal_mass_step(m, d, transmission=smooth.transmission):
 
 
 # Physics.mass_matrix -> the substep that stands in for MJX's own ("recomputed": mjx.step, which
-# keeps its own transmission); Physics.transmission -> that substep's transmission stage.
+# keeps its own transmission and constraint rows); Physics.transmission and Physics.constraint
+# -> that substep's transmission and constraint-row stages.
 CONSTANT_MASS_STEPS = {"constant": constant_mass_step, "diagonal": diagonal_mass_step}
 TRANSMISSIONS = {"mjx": smooth.transmission, "planar": planar_transmission}
+CONSTRAINT_ROWS = {"mjx": constraint.make_constraint, "planar": planar_constraint}
 
 
 def substep_function(physics: Physics):
@@ -293,7 +359,8 @@ def substep_function(physics: Physics):
   if physics.mass_matrix == "recomputed":
     return mjx.step
   return functools.partial(CONSTANT_MASS_STEPS[physics.mass_matrix],
-                           transmission=TRANSMISSIONS[physics.transmission])
+                           transmission=TRANSMISSIONS[physics.transmission],
+                           constraint_rows=CONSTRAINT_ROWS[physics.constraint])
 
 
 def contact_pairs(mjx_model) -> np.ndarray:

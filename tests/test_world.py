@@ -236,6 +236,59 @@ def test_the_planar_transmission_is_mjx_s():
                                np.asarray(mjx_own.actuator_length), atol=1e-6)
 
 
+def test_the_planar_constraint_rows_are_mjx_s():
+  # Physics.constraint="planar" against MJX's make_constraint, in crowded random poses of six
+  # robots round the nest (every row, active or not), at random velocities.
+  _, m = world.build_model(Setup(6, "static"), P, Physics(constraint="planar"))
+
+  @jax.jit
+  def both(pose, qvel):
+    d = world.initial_data(m, pose).replace(qvel=qvel)
+    d = world.smooth.com_pos(m.model, world.smooth.kinematics(m.model, d))
+    d = world.collision_driver.collision(m.model, d)
+    return (world.planar_constraint(m.model, d)._impl,
+            world.constraint.make_constraint(m.model, d)._impl)
+
+  rng = np.random.default_rng(2)
+  active = 0
+  for _ in range(6):
+    pose = np.concatenate([rng.uniform(-0.3, 0.3, (6, 2)), rng.uniform(-3, 3, (6, 1))], 1)
+    ours, mjx_own = both(jnp.asarray(pose, jnp.float32),
+                         jnp.asarray(rng.normal(0, 0.1, 18), jnp.float32))
+    for field in ("efc_J", "efc_D", "efc_aref", "efc_pos", "efc_margin", "efc_frictionloss"):
+      np.testing.assert_allclose(np.asarray(getattr(ours, field)),
+                                 np.asarray(getattr(mjx_own, field)), rtol=1e-5, atol=1e-7)
+    active += int(np.sum(np.asarray(mjx_own.efc_pos) < np.asarray(mjx_own.efc_margin)))
+  assert active >= 6  # the poses touch: rows with forces were compared, not only idle ones
+
+
+def test_the_planar_constraint_gives_mjx_s_trajectory():
+  # The collisions of the first test under the default step with the closed-form rows.
+  pose = [[0.3, 0.6, 0.0], [0.7, 0.6, np.pi], [0.5, 0.0, np.pi]]
+  wheels = [[1.0, 1.0], [1.0, 0.8], [0.7, 1.0]]
+  default, gaps_default = drive(pose, wheels, 60)
+  planar, gaps_planar = drive(pose, wheels, 60, Physics(constraint="planar"))
+  assert gaps_default.min() < 0
+  np.testing.assert_allclose(np.asarray(planar.qpos), np.asarray(default.qpos), atol=1e-5)
+  np.testing.assert_allclose(gaps_planar, gaps_default, atol=1e-5)
+
+
+def test_the_planar_constraint_is_refused_where_it_would_be_wrong():
+  with pytest.raises(ValueError, match="constraint must be one of"):
+    Physics(constraint="sparse")
+  with pytest.raises(ValueError, match="needs constraint='mjx'"):
+    Physics(constraint="planar", **MJX_OWN_STEP)
+  robot = ('<mujoco><worldbody><body><joint type="slide" axis="1 0 0"{}/><joint type="slide" '
+           'axis="0 1 0"/><joint type="hinge" axis="0 0 1"/><geom type="sphere" size="0.05" '
+           'condim="1" pos="{}"/></body></worldbody></mujoco>')
+  world.check_planar_constraint(world.mujoco.MjModel.from_xml_string(robot.format("", "0 0 0")))
+  limited = robot.format(' limited="true" range="-1 1"', "0 0 0")
+  off_centre = robot.format("", "0.02 0 0")  # its centre of mass off the hinge axis
+  for xml in (limited, off_centre):
+    with pytest.raises(ValueError, match="constraint='planar' needs"):
+      world.check_planar_constraint(world.mujoco.MjModel.from_xml_string(xml))
+
+
 def test_the_unrolled_cholesky_solve_solves():
   rng = np.random.default_rng(3)
   for n in (1, 3, 8):
