@@ -47,7 +47,7 @@ SCOPES = (
     (smooth, "transmission"), (smooth, "com_vel"), (smooth, "rne"), (smooth, "solve_m"),
     (passive, "passive"), (collision_driver, "collision"), (constraint, "make_constraint"),
     (solver, "_update_constraint"), (solver, "_update_gradient"), (solver, "_linesearch"),
-    (world, "planar_transmission"), (world, "_diagonal_newton_solve"),
+    (world, "planar_transmission"), (world, "planar_constraint"), (world, "_diagonal_newton_solve"),
     (world, "_woodbury_gradient"), (world, "_cholesky_solve"),
 )
 # MJX's own named scopes (mujoco/mjx/_src/forward.py), and this script's.
@@ -68,8 +68,10 @@ def add_scopes():
         return _fn(*args, **kwargs)
 
     setattr(module, name, scoped)
-  # The constant and diagonal steps take their transmission from this table: the wrapped ones.
+  # The constant and diagonal steps take their transmission and constraint rows from these
+  # tables: the wrapped ones.
   world.TRANSMISSIONS = {"mjx": smooth.transmission, "planar": world.planar_transmission}
+  world.CONSTRAINT_ROWS = {"mjx": constraint.make_constraint, "planar": world.planar_constraint}
 
 
 def hlo_instructions(hlo: str) -> dict:
