@@ -59,6 +59,7 @@ CONTAINERS = {"while", "conditional", "call"}
 
 def add_scopes():
   """Wraps every function of ``SCOPES`` in a ``jax.named_scope`` of its own name."""
+  wrapped = {}
   for module, name in SCOPES:
     fn = getattr(module, name)
 
@@ -68,10 +69,11 @@ def add_scopes():
         return _fn(*args, **kwargs)
 
     setattr(module, name, scoped)
+    wrapped[fn] = scoped
   # The constant and diagonal steps take their transmission and constraint rows from these
-  # tables: the wrapped ones.
-  world.TRANSMISSIONS = {"mjx": smooth.transmission, "planar": world.planar_transmission}
-  world.CONSTRAINT_ROWS = {"mjx": constraint.make_constraint, "planar": world.planar_constraint}
+  # tables, which hold the functions themselves: put the wrapped ones in their place.
+  for table in ("TRANSMISSIONS", "CONSTRAINT_ROWS"):
+    setattr(world, table, {k: wrapped.get(fn, fn) for k, fn in getattr(world, table).items()})
 
 
 def hlo_instructions(hlo: str) -> dict:
