@@ -74,7 +74,7 @@ def bench_one(setup, batch, steps, params, physics, repeats):
                   "max_contacts": physics.max_contacts, "impl": physics.impl,
                   "contact_margin": physics.contact_margin,
                   "mass_matrix": physics.mass_matrix, "transmission": physics.transmission,
-                  "constraint": physics.constraint},
+                  "constraint": physics.constraint, "camera": physics.camera},
       "batch": batch, "steps": steps, "repeats": repeats, "run_s": run_s, "run_s_all": times,
       "compile_s": compile_s, "trials_per_s": batch / run_s,
       "robot_steps_per_s": batch * steps * setup.n_robots / run_s,
@@ -108,6 +108,8 @@ def main(argv=None):
                       choices=config.TRANSMISSIONS, help="Physics.transmission")
   parser.add_argument("--constraint", default=sj.Physics().constraint,
                       choices=config.CONSTRAINTS, help="Physics.constraint (contact rows)")
+  parser.add_argument("--camera", default=sj.Physics().camera, choices=config.CAMERAS,
+                      help="Physics.camera (XLA's two passes or the fused Pallas kernel)")
   parser.add_argument("--r-init", type=float, default=sj.Params().r_init,
                       help="placement radius (larger swarms need more room)")
   parser.add_argument("--out", default=os.path.join(os.path.dirname(__file__), "..", "results",
@@ -118,7 +120,8 @@ def main(argv=None):
                        solver_iterations=args.iterations, ls_iterations=args.ls_iterations,
                        max_contacts=args.max_contacts, impl=args.impl,
                        contact_margin=args.contact_margin, mass_matrix=args.mass_matrix,
-                       transmission=args.transmission, constraint=args.constraint)
+                       transmission=args.transmission, constraint=args.constraint,
+                       camera=args.camera)
   label = None if args.prey_cm <= 0 else (int(args.prey_cm) if args.prey_cm.is_integer()
                                           else args.prey_cm)
   os.makedirs(args.out, exist_ok=True)
@@ -135,7 +138,8 @@ def main(argv=None):
               + (f"-m{args.contact_margin * 1000:g}mm" if args.contact_margin else "")
               + {"recomputed": "", "constant": "-constM", "diagonal": "-diagM"}[args.mass_matrix]
               + ("-planarT" if args.transmission == "planar" else "")
-              + ("-planarC" if args.constraint == "planar" else "") + ".json")
+              + ("-planarC" if args.constraint == "planar" else "")
+              + ("-fusedCam" if args.camera == "fused" else "") + ".json")
       with open(os.path.join(args.out, name), "w") as f:
         json.dump(result, f, indent=1)
       rows.append(result)

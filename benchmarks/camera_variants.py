@@ -1,4 +1,4 @@
-"""The camera written three other ways, against `perception.camera`: same outputs, other kernels.
+"""The camera written other ways, against `perception.camera`: same outputs, other kernels.
 
     python benchmarks/camera_variants.py --batch 8192 [--out results/bench]
 
@@ -11,12 +11,19 @@ change only how those passes are laid out for XLA:
 - ``rays minor``: the second pass as (objects, rays) masks reduced along their minor axis;
 - ``unrolled first hit``: the first pass as a chain of elementwise minima over the objects (one
   loop kernel, no reduction), the second as committed;
-- ``unrolled, rays minor``: both.
+- ``unrolled, rays minor``: both;
+- ``fused ...``: `swarmjax.fused_camera`, both passes in one Pallas kernel a robot (Triton on a
+  GPU), skipping the objects out of range unless "no cull", with 1, 2 or 4 warps a program.
 
 Every variant is checked against the committed camera on the same batch before it is timed:
-seen, distance and colour must be equal bit for bit, the bearing within 1e-5 rad (the sums over
-rays may round in another order). The batch is the rollout's first step (10 robots round the
-nest, the prey at 270 cm), timed as `stages.py` times its stages.
+seen and colour equal, the bearing within 1e-5 rad (the sums over rays may round in another
+order), the distance bit for bit where the first pass is kept and within 1e-5 m where it is compiled
+apart (the unrolled pass, the fused kernel: the same arithmetic in the same order, but an ulp of
+the projection, which the compilers may round differently, becomes about 1e-6 m at a grazing
+ray). A
+variant that fails to compile or to match is reported and skipped, not fatal. The batch is the
+rollout's first step (10 robots round the nest, the prey at 270 cm; ``--r-init`` spreads them),
+timed as `stages.py` times its stages.
 """
 
 import argparse
@@ -32,6 +39,7 @@ import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
 import swarmjax as sj  # noqa: E402
+from swarmjax import fused_camera  # noqa: E402
 from benchmarks.stages import batch_start, compiled_cost, timed  # noqa: E402
 from swarmjax.codes import Colour  # noqa: E402
 from swarmjax.perception import Objects, camera, cast_rays, objects_seen, ray_angles  # noqa: E402
@@ -78,11 +86,26 @@ def variant(first_hit, per_object):
   return cam
 
 
+def fused(cull=True, num_warps=4):
+  def cam(index, pose, scene, params) -> Objects:
+    return fused_camera.camera(index, pose, scene, params, cull=cull, num_warps=num_warps)
+  return cam
+
+
+# A first hit compiled apart rounds its projection differently by an ulp or so, which the
+# cancellation in along - sqrt(r^2 - perp^2) lifts to about 1e-6 m at grazing rays.
+DIST_TOLERANCE_M = 1e-5
+# name -> (camera, distance tolerance in m: 0 for bit for bit)
 VARIANTS = {
-    "as committed": camera,
-    "rays minor": variant(cast_rays, objects_seen_rays_minor),
-    "unrolled first hit": variant(first_hit_unrolled, objects_seen),
-    "unrolled, rays minor": variant(first_hit_unrolled, objects_seen_rays_minor),
+    "as committed": (camera, 0.0),
+    "rays minor": (variant(cast_rays, objects_seen_rays_minor), 0.0),
+    "unrolled first hit": (variant(first_hit_unrolled, objects_seen), DIST_TOLERANCE_M),
+    "unrolled, rays minor": (variant(first_hit_unrolled, objects_seen_rays_minor),
+                             DIST_TOLERANCE_M),
+    "fused": (fused(), DIST_TOLERANCE_M),
+    "fused, no cull": (fused(cull=False), DIST_TOLERANCE_M),
+    "fused, 2 warps": (fused(num_warps=2), DIST_TOLERANCE_M),
+    "fused, 1 warp": (fused(num_warps=1), DIST_TOLERANCE_M),
 }
 
 
@@ -92,9 +115,13 @@ def main(argv=None):
   parser.add_argument("--robots", type=int, default=10)
   parser.add_argument("--batch", type=int, default=256)
   parser.add_argument("--repeats", type=int, default=7)
+  parser.add_argument("--r-init", type=float, default=sj.Params().r_init,
+                      help="placement radius (m): larger spreads the robots, fewer in range")
+  parser.add_argument("--only", nargs="+", default=None, choices=list(VARIANTS),
+                      help="time these variants only (the committed camera is the reference)")
   parser.add_argument("--out", default=None, help="folder for a JSON of the timings")
   args = parser.parse_args(argv)
-  params, physics = sj.Params(), sj.Physics()
+  params, physics = sj.Params(r_init=args.r_init), sj.Physics()
   setup = sj.Setup(args.robots, "moving", params.prey_distance_for_label(270.0))
   w, _, _, pose, ctrl, _, _ = batch_start(setup, params, physics, args.batch)
 
@@ -106,31 +133,49 @@ def main(argv=None):
     return jax.jit(jax.vmap(one_trial))
 
   device = jax.devices()[0].device_kind
-  print(f"{device}: camera of {args.robots} robots, batch {args.batch}, per trial:")
+  print(f"{device}: camera of {args.robots} robots, batch {args.batch}, r_init {args.r_init} m, "
+        f"per trial:")
   reference = jax.device_get(batched(camera)(pose, ctrl))
+  kept = jax.device_get(jax.vmap(lambda p, c: jax.vmap(
+      fused_camera.object_table, in_axes=(0, 0, None, None))(
+          jnp.arange(w.n_robots), p, make_scene(p, c, w), params))(pose, ctrl))
+  print(f"  objects in range a robot: {kept[:, :, 4].sum(-1).mean():.2f} of {w.n_robots + 1}")
   rows = []
-  for name, cam in VARIANTS.items():
-    fn = batched(cam)
-    out = jax.device_get(fn(pose, ctrl))
-    for field in ("seen", "dist", "colour"):
-      np.testing.assert_array_equal(getattr(out, field), getattr(reference, field), err_msg=name)
-    np.testing.assert_allclose(out.bearing, reference.bearing, atol=1e-5, err_msg=name)
-    bearing_diff = float(np.abs(out.bearing - reference.bearing).max())
-    compiled, flops, nbytes = compiled_cost(fn, pose, ctrl)
-    t = timed(compiled, pose, ctrl, repeats=args.repeats) / args.batch
+  for name, (cam, dist_tol) in VARIANTS.items():
+    if args.only and name != "as committed" and name not in args.only:
+      continue
+    try:
+      fn = batched(cam)
+      out = jax.device_get(fn(pose, ctrl))
+      for field in ("seen", "colour"):
+        np.testing.assert_array_equal(getattr(out, field), getattr(reference, field))
+      seen = reference.seen
+      np.testing.assert_allclose(out.dist[seen], reference.dist[seen], rtol=0, atol=dist_tol)
+      np.testing.assert_allclose(out.bearing, reference.bearing, atol=1e-5)
+      compiled, flops, nbytes = compiled_cost(fn, pose, ctrl)
+      t = timed(compiled, pose, ctrl, repeats=args.repeats) / args.batch
+    except Exception as error:  # noqa: BLE001  (a variant's failure is a result to report)
+      message = f"{type(error).__name__}: {' '.join(str(error).split())[:400]}"
+      rows.append({"variant": name, "error": message})
+      print(f"  {name:22s} FAILED {message}")
+      continue
+    diffs = {f"max_{f}_difference": float(np.abs(getattr(out, f)[seen]
+                                                 - getattr(reference, f)[seen]).max())
+             for f in ("bearing", "dist")}
     fusions = compiled.as_text().count(" fusion(")
     rows.append({"variant": name, "us_per_trial": t * 1e6, "mflop_per_trial": flops / args.batch
-                 / 1e6, "kb_per_trial": nbytes / args.batch / 1e3, "fusions": fusions,
-                 "max_bearing_difference_rad": bearing_diff})
+                 / 1e6, "kb_per_trial": nbytes / args.batch / 1e3, "fusions": fusions, **diffs})
     print(f"  {name:22s} {t * 1e6:9.3f} us  {flops / args.batch / 1e6:6.3f} MFLOP  "
           f"{nbytes / args.batch / 1e3:7.1f} KB  {fusions:3d} fusions  bearing within "
-          f"{bearing_diff:.1e} rad")
+          f"{diffs['max_bearing_difference']:.1e} rad, distance {diffs['max_dist_difference']:.1e}"
+          f" m")
   if args.out:
     os.makedirs(args.out, exist_ok=True)
     stamp = time.strftime("%Y%m%dT%H%M%S")
     path = os.path.join(args.out, f"camera_variants-{stamp}.json")
     with open(path, "w") as f:
       json.dump({"device": device, "robots": args.robots, "batch": args.batch,
+                 "r_init_m": args.r_init,
                  "commit": os.environ.get("SWARMJAX_GIT_COMMIT", "unknown"), "rows": rows},
                 f, indent=1)
     print(f"wrote {path}")

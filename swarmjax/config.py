@@ -219,10 +219,12 @@ MJX_IMPLS = ("jax", "warp")
 MASS_MATRICES = ("recomputed", "constant", "diagonal")
 TRANSMISSIONS = ("mjx", "planar")
 CONSTRAINTS = ("mjx", "planar")
+CAMERAS = ("xla", "fused")
 # Physics fields whose behaviour, before the field existed, was not its default of now: a
 # manifest or table that predates one is read with this value.
 PHYSICS_BEFORE_ITS_FIELD = {"matmul_precision": "default", "mass_matrix": "recomputed",
-                            "transmission": "mjx", "contact_margin": 0.0, "constraint": "mjx"}
+                            "transmission": "mjx", "contact_margin": 0.0, "constraint": "mjx",
+                            "camera": "xla"}
 # Contact rows the diagonal step's unrolled solve takes at most (its graph grows as rows^3 / 6).
 MAX_DIAGONAL_ROWS = 16
 
@@ -305,6 +307,12 @@ class Physics:
   # the robot's centre; exact for this scene's frictionless sphere contacts, refused for any
   # other model). Like "planar" transmission it needs a mass_matrix other than "recomputed".
   constraint: str = "mjx"
+  # Not physics but the step's other implementation choice, kept here so that manifests,
+  # ``--physics`` and issue 16's equivalence rule cover it: the camera as XLA's two passes over
+  # (rays x objects) ("xla", perception.camera) or as one Pallas kernel a robot that skips the
+  # objects out of range ("fused", swarmjax.fused_camera; on a GPU through Triton, elsewhere
+  # interpreted and slow). The same hits, distances within float32 rounding.
+  camera: str = "xla"
 
   def __post_init__(self):
     require(self.impl in MJX_IMPLS, f"impl must be one of {MJX_IMPLS}, got {self.impl!r}")
@@ -322,6 +330,7 @@ class Physics:
             f"transmission='mjx', got {self.transmission!r}")
     require(self.constraint in CONSTRAINTS,
             f"constraint must be one of {CONSTRAINTS}, got {self.constraint!r}")
+    require(self.camera in CAMERAS, f"camera must be one of {CAMERAS}, got {self.camera!r}")
     require(self.constraint == "mjx" or self.mass_matrix != "recomputed",
             f"mass_matrix='recomputed' runs MJX's own step, constraint rows included: it needs "
             f"constraint='mjx', got {self.constraint!r}")

@@ -14,7 +14,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from swarmjax import metrics, world
+from swarmjax import fused_camera, metrics, world
 from swarmjax.behaviours import behaviour, wheel_speeds
 from swarmjax.codes import Colour, N_COLOURS, N_STATES
 from swarmjax.config import Params, Physics, Setup
@@ -24,6 +24,8 @@ from swarmjax.knobs import Knobs
 from swarmjax.perception import Objects, Scene, add_camera_noise, add_proximity_noise, \
   camera, proximity
 
+# Physics.camera -> the camera of one robot (index, pose, scene, params) -> Objects.
+CAMERA_FUNCTIONS = {"xla": camera, "fused": fused_camera.camera}
 PLACEMENT_CANDIDATES = 64  # rejection-sampling candidates per robot
 PLACEMENT_MARGIN = 1e-3  # m of free space around each placed robot
 
@@ -137,8 +139,8 @@ def make_scene(pose, ctrl: Controller, w: World) -> Scene:
 
 def observe(pose, scene: Scene, w: World) -> Objects:
   """Noise-free camera of every robot: Objects with arrays (n, n_obj)."""
-  return jax.vmap(camera, in_axes=(0, 0, None, None))(jnp.arange(w.n_robots), pose, scene,
-                                                      w.params)
+  return jax.vmap(CAMERA_FUNCTIONS[w.physics.camera], in_axes=(0, 0, None, None))(
+      jnp.arange(w.n_robots), pose, scene, w.params)
 
 
 def control(ctrl: Controller, pose, truth: Objects, scene: Scene, key, knobs: Knobs, step,
