@@ -2,6 +2,7 @@
 hand-built geometry."""
 
 import dataclasses
+import functools
 
 import jax
 import jax.numpy as jnp
@@ -9,9 +10,9 @@ import numpy as np
 import pytest
 
 from scenes import member, swarm
-from swarmjax import metrics
+from swarmjax import fused_camera, metrics
 from swarmjax.codes import Colour, N_COLOURS, State
-from swarmjax.config import Params, Setup
+from swarmjax.config import Params, Physics, Setup
 from swarmjax.perception import Scene, add_camera_noise, camera, proximity
 from swarmjax.trial import World, make_scene, observe
 
@@ -118,3 +119,75 @@ def test_broken_link_disconnects_the_tail():
   np.testing.assert_array_equal(metrics.connected_members(broken, truth), [True, False, False,
                                                                            False])
   assert not bool(metrics.goal_reached(broken, truth))
+
+
+def crowded_scenes(n_scenes=24, n_robots=8, seed=0):
+  """Random scenes of ``n_robots`` within 0.6 m of the nest (bodies may touch), the prey
+  present in half of them, random LED colours; and each robot's pose."""
+  rng = np.random.default_rng(seed)
+  xy = rng.uniform(-0.6, 0.6, (n_scenes, n_robots, 2)).astype(np.float32)
+  heading = rng.uniform(-8, 8, (n_scenes, n_robots, 1)).astype(np.float32)
+  prey = np.where(np.arange(n_scenes)[:, None] % 2 == 0, [[0.5, 0.45]], [[1e6, 1e6]])
+  centre = np.concatenate([xy, np.zeros((n_scenes, 1, 2)), prey[:, None]], 1).astype(np.float32)
+  colour = np.concatenate([rng.integers(1, 5, (n_scenes, n_robots)),
+                           np.tile([Colour.NEST, Colour.PREY], (n_scenes, 1))], 1)
+  present = np.concatenate([np.ones((n_scenes, n_robots + 1), bool),
+                            (np.arange(n_scenes) % 2 == 0)[:, None]], 1)
+  radius = np.tile(np.array([R_S] * n_robots + [P.r_nest, P.r_prey], np.float32), (n_scenes, 1))
+  scenes = Scene(centre=jnp.asarray(centre), radius=jnp.asarray(radius),
+                 colour=jnp.asarray(colour, jnp.int32), present=jnp.asarray(present))
+  return scenes, jnp.asarray(np.concatenate([xy, heading], -1))
+
+
+def every_camera(cam):
+  """``cam`` of every robot of every scene: Objects of (scenes, robots, objects) arrays."""
+  def one_scene(scene, pose):
+    return jax.vmap(cam, in_axes=(0, 0, None, None))(jnp.arange(pose.shape[0]), pose, scene, P)
+  return jax.tree_util.tree_map(np.asarray, jax.jit(jax.vmap(one_scene))(*crowded_scenes()))
+
+
+def test_fused_camera_sees_what_the_camera_sees():
+  # Physics.camera="fused" (interpreted here): the same objects seen, in the same colours, at
+  # the same distances up to float32 rounding and the same bearings, in crowded random scenes;
+  # and skipping the objects out of range changes nothing at all.
+  want = every_camera(camera)
+  got = every_camera(fused_camera.camera)
+  every = every_camera(functools.partial(fused_camera.camera, cull=False))
+  assert want.seen.sum() > 300 and (~want.seen).sum() > 300  # occlusion and range both at work
+  np.testing.assert_array_equal(got.seen, want.seen)
+  np.testing.assert_array_equal(got.colour, want.colour)
+  np.testing.assert_allclose(got.dist[want.seen], want.dist[want.seen], rtol=0, atol=1e-5)
+  assert np.all(np.isinf(got.dist[~want.seen]))
+  np.testing.assert_allclose(got.bearing, want.bearing, rtol=0, atol=1e-5)
+  for field in ("seen", "dist", "bearing", "colour"):
+    np.testing.assert_array_equal(getattr(got, field), getattr(every, field))
+
+
+def test_fused_camera_skips_only_objects_no_ray_can_return():
+  sc = scene([(0.0, 0.0), (0.3, 0.0), (P.d_camera + R_S + 0.01, 0.3)], nest=(-3.0, 0.0))
+  pose = jnp.array([0.0, 0.0, 0.3], jnp.float32)
+  keep = np.asarray(fused_camera.object_table(0, pose, sc, P))[4, :5]
+  np.testing.assert_array_equal(keep, [0, 1, 0, 0, 0])  # itself, in range, beyond, nest, prey
+  fused = jax.tree_util.tree_map(np.asarray, fused_camera.camera(0, pose, sc, P))
+  np.testing.assert_array_equal(fused.seen, look(sc, heading=0.3).seen)
+
+
+def test_fused_camera_lowers_through_triton_for_the_gpu():
+  # Pallas' Triton lowering runs without a GPU: every op of the kernel (its loops, the skip)
+  # must have a Triton rule, else the GPU would refuse it at its first call.
+  text = fused_camera.gpu_lowering_text(4, P)
+  assert text.count("__gpu$xla.gpu.triton") == 1
+
+
+def test_physics_camera_chooses_observe_s_camera():
+  setup = Setup(4, "static")
+  pose = jnp.array([[0.3, 0.0, 0.1], [0.6, 0.1, 2.0], [0.2, 0.4, -1.0], [-0.3, -0.2, 0.5]])
+  ctrl = swarm(member(Colour.BLUE), member(Colour.GREEN), member(Colour.NONE),
+               member(Colour.NONE, State.FORWARD_EXPLORER))
+  views = [jax.tree_util.tree_map(np.asarray, observe(
+      pose, make_scene(pose, ctrl, w), w)) for w in (World(setup, P, Physics()),
+                                                     World(setup, P, Physics(camera="fused")))]
+  np.testing.assert_array_equal(views[0].seen, views[1].seen)
+  np.testing.assert_allclose(views[0].bearing, views[1].bearing, atol=1e-5)
+  with pytest.raises(ValueError, match="camera must be one of"):
+    Physics(camera="raster")
