@@ -13,7 +13,8 @@ change only how those passes are laid out for XLA:
   loop kernel, no reduction), the second as committed;
 - ``unrolled, rays minor``: both;
 - ``fused ...``: `swarmjax.fused_camera`, both passes in one Pallas kernel a robot (Triton on a
-  GPU), skipping the objects out of range unless "no cull", with 1, 2 or 4 warps a program.
+  GPU), skipping the objects out of range unless "no cull", with 1, 2 or 4 warps a program,
+  and with the objects turned into the observer's frame instead of every ray ("observer frame").
 
 Every variant is checked against the committed camera on the same batch before it is timed:
 seen and colour equal, the bearing within 1e-5 rad (the sums over rays may round in another
@@ -86,9 +87,9 @@ def variant(first_hit, per_object):
   return cam
 
 
-def fused(cull=True, num_warps=4):
+def fused(**options):
   def cam(index, pose, scene, params) -> Objects:
-    return fused_camera.camera(index, pose, scene, params, cull=cull, num_warps=num_warps)
+    return fused_camera.camera(index, pose, scene, params, **options)
   return cam
 
 
@@ -106,6 +107,7 @@ VARIANTS = {
     "fused, no cull": (fused(cull=False), DIST_TOLERANCE_M),
     "fused, 2 warps": (fused(num_warps=2), DIST_TOLERANCE_M),
     "fused, 1 warp": (fused(num_warps=1), DIST_TOLERANCE_M),
+    "fused, observer frame": (fused(observer_frame=True), DIST_TOLERANCE_M),
 }
 
 

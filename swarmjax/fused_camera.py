@@ -41,13 +41,18 @@ def _pow2(n: int) -> int:
 
 
 def _kernel(rays_ref, heading_ref, table_ref, out_ref, *, n_obj: int, n_rays: int,
-            d_camera: float, cull: bool):
+            d_camera: float, cull: bool, observer_frame: bool):
   """One observer. rays_ref (4, R): each ray's angle from the heading, its sine and cosine;
   heading_ref (1,); table_ref (OBJECT_ROWS, O) -> out_ref (4, O). R and O are powers of two:
-  lanes from ``n_rays`` and objects from ``n_obj`` on are padding."""
+  lanes from ``n_rays`` and objects from ``n_obj`` on are padding. ``observer_frame``: the
+  table's x, y are already turned into the observer's frame, so the rays' directions are the
+  table's and no lane takes a sine or cosine."""
   angles = rays_ref[0, :]
-  heading = heading_ref[0]
-  cos, sin = jnp.cos(heading + angles), jnp.sin(heading + angles)
+  if observer_frame:
+    cos, sin = rays_ref[2, :], rays_ref[1, :]
+  else:
+    heading = heading_ref[0]
+    cos, sin = jnp.cos(heading + angles), jnp.sin(heading + angles)
   lanes = jnp.arange(angles.shape[0]) < n_rays
 
   def skip_unless(keep, update, carry):
@@ -94,13 +99,18 @@ def _kernel(rays_ref, heading_ref, table_ref, out_ref, *, n_obj: int, n_rays: in
   out_ref[_COS, :] = sum_cos
 
 
-def object_table(index, pose, scene: Scene, params: Params) -> jax.Array:
-  """(OBJECT_ROWS, O) per-observer table: relative x, y, squared distance and radius, and
-  whether a ray can return the object (visible, rim within range); O padded to a power of 2."""
+def object_table(index, pose, scene: Scene, params: Params,
+                 observer_frame: bool = False) -> jax.Array:
+  """(OBJECT_ROWS, O) per-observer table: relative x, y (turned by minus the heading where
+  ``observer_frame``), squared distance and radius, and whether a ray can return the object
+  (visible, rim within range); O padded to a power of 2."""
   n_obj = scene.centre.shape[0]
   visible = scene.present & (jnp.arange(n_obj) != index)
   rel = scene.centre - pose[:2]
   d2 = jnp.sum(rel**2, -1)  # as perception.cast_rays computes it
+  if observer_frame:
+    c, s = jnp.cos(pose[2]), jnp.sin(pose[2])
+    rel = jnp.stack([c * rel[:, 0] + s * rel[:, 1], c * rel[:, 1] - s * rel[:, 0]], -1)
   in_range = jnp.sqrt(d2) - scene.radius <= params.d_camera + CULL_MARGIN_M
   rows = jnp.stack([rel[:, 0], rel[:, 1], d2, scene.radius**2,
                     (visible & in_range).astype(rel.dtype)])
@@ -108,10 +118,12 @@ def object_table(index, pose, scene: Scene, params: Params) -> jax.Array:
 
 
 def camera(index, pose, scene: Scene, params: Params, cull: bool = True, num_warps: int = 4,
-           interpret=None) -> Objects:
+           observer_frame: bool = False, interpret=None) -> Objects:
   """`perception.camera` of robot ``index`` at ``pose`` (3,), as one kernel.
 
   cull: skip objects out of range (the default; False walks every object, for comparison).
+  observer_frame: turn the objects into the robot's frame once instead of turning every ray
+  (no sine or cosine a lane; other float32 rounding, for comparison).
   num_warps: warps a program (Triton's; a program holds one observer's rays).
   interpret: Pallas' interpret mode; None picks it on any backend but a GPU.
   """
@@ -121,9 +133,10 @@ def camera(index, pose, scene: Scene, params: Params, cull: bool = True, num_war
   angles = ray_angles(n_rays).astype(pose.dtype)
   rays = jnp.pad(jnp.stack([angles, jnp.sin(angles), jnp.cos(angles)]),
                  ((0, 1), (0, _pow2(n_rays) - n_rays)))
-  table = object_table(index, pose, scene, params)
+  table = object_table(index, pose, scene, params, observer_frame)
   kernel = functools.partial(_kernel, n_obj=n_obj, n_rays=n_rays,
-                             d_camera=float(params.d_camera), cull=cull)
+                             d_camera=float(params.d_camera), cull=cull,
+                             observer_frame=observer_frame)
   out = pl.pallas_call(
       kernel, out_shape=jax.ShapeDtypeStruct((4, table.shape[1]), pose.dtype),
       interpret=interpret, compiler_params=None if interpret else plt.CompilerParams(num_warps=num_warps),
@@ -134,9 +147,10 @@ def camera(index, pose, scene: Scene, params: Params, cull: bool = True, num_war
                  colour=jnp.where(seen, scene.colour, Colour.NONE))
 
 
-def gpu_lowering_text(n_robots: int, params: Params, cull: bool = True) -> str:
+def gpu_lowering_text(n_robots: int, params: Params, **options) -> str:
   """StableHLO of the kernel lowered for CUDA (Pallas' Triton lowering runs on any host), vmapped
-  over robots and a batch of 2 trials: the check, without a GPU, that Triton takes every op."""
+  over robots and a batch of 2 trials: the check, without a GPU, that Triton takes every op.
+  options: `camera`'s own (cull, observer_frame)."""
   from jax import export  # noqa: PLC0415  (only this check needs it)
 
   n_obj = n_robots + 2
@@ -147,7 +161,7 @@ def gpu_lowering_text(n_robots: int, params: Params, cull: bool = True) -> str:
   pose = jax.ShapeDtypeStruct((2, n_robots, 3), jnp.float32)
 
   def trial(pose, scene):
-    cam = functools.partial(camera, params=params, cull=cull, interpret=False)
+    cam = functools.partial(camera, params=params, interpret=False, **options)
     return jax.vmap(cam, in_axes=(0, 0, None))(jnp.arange(n_robots), pose, scene)
 
   lowered = export.export(

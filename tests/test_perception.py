@@ -150,15 +150,18 @@ def test_fused_camera_sees_what_the_camera_sees():
   # Physics.camera="fused" (interpreted here): the same objects seen, in the same colours, at
   # the same distances up to float32 rounding and the same bearings, in crowded random scenes;
   # and skipping the objects out of range changes nothing at all.
+  # The objects turned into the robot's frame (observer_frame) round otherwise, as closely.
   want = every_camera(camera)
   got = every_camera(fused_camera.camera)
   every = every_camera(functools.partial(fused_camera.camera, cull=False))
+  turned = every_camera(functools.partial(fused_camera.camera, observer_frame=True))
   assert want.seen.sum() > 300 and (~want.seen).sum() > 300  # occlusion and range both at work
-  np.testing.assert_array_equal(got.seen, want.seen)
-  np.testing.assert_array_equal(got.colour, want.colour)
-  np.testing.assert_allclose(got.dist[want.seen], want.dist[want.seen], rtol=0, atol=1e-5)
-  assert np.all(np.isinf(got.dist[~want.seen]))
-  np.testing.assert_allclose(got.bearing, want.bearing, rtol=0, atol=1e-5)
+  for fused in (got, turned):
+    np.testing.assert_array_equal(fused.seen, want.seen)
+    np.testing.assert_array_equal(fused.colour, want.colour)
+    np.testing.assert_allclose(fused.dist[want.seen], want.dist[want.seen], rtol=0, atol=1e-5)
+    assert np.all(np.isinf(fused.dist[~want.seen]))
+    np.testing.assert_allclose(fused.bearing, want.bearing, rtol=0, atol=1e-5)
   for field in ("seen", "dist", "bearing", "colour"):
     np.testing.assert_array_equal(getattr(got, field), getattr(every, field))
 
