@@ -27,7 +27,7 @@ if [ ! -f "$LIVE/bench.done" ]; then
     # The default, the closed-form contact rows (Physics.constraint="planar") and the fused
     # camera (Physics.camera="fused") in the same call (benchmarks/NOTES.md, "Closed-form rows",
     # "The fused camera").
-    for lever in "" "--constraint planar" "--camera fused"; do
+    for lever in "" "--camera fused" "--constraint planar"; do
       # shellcheck disable=SC2086  # $lever is a list of options
       timeout 90 python3 benchmarks/bench.py --out "$OUT/bench" --batch 8192 --steps 3000 \
         $lever 2>&1 | grep -v -i warp | tee -a "$OUT/bench.log"
