@@ -43,7 +43,7 @@ else
     touch "$LIVE/equivalence.done"
     # Issue 16's equivalence rule for both levers, beside the running sweep (whose process holds
     # most of the GPU's memory: these allocate as they go).
-    for lever in constraint=planar camera=fused; do
+    for lever in camera=fused constraint=planar; do
       XLA_PYTHON_CLIENT_PREALLOCATE=false timeout 150 python3 benchmarks/equivalence.py \
         --physics $lever --seeds 500 --out "$OUT/bench" 2>&1 | grep -v -i warp \
         | tee -a "$OUT/bench.log"
