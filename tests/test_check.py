@@ -19,6 +19,7 @@ from swarmjax.storage import read_csv_metadata, read_metadata, read_trials, stor
 SMOKE = os.path.join(os.path.dirname(__file__), "..", "results", "smoke")
 FULL_GRID_V1 = os.path.join(os.path.dirname(__file__), "..", "results", "sweep-v1")
 NO_MARGIN = os.path.join(os.path.dirname(__file__), "..", "results", "sweep-v2-no-margin")
+CALIBRATED = os.path.join(os.path.dirname(__file__), "..", "results", "sweep")
 TABLE = "chain_formation-moving-n5.parquet"
 
 
@@ -149,6 +150,16 @@ def test_the_calibrated_models_partial_grid_is_sound_but_for_two_trials_past_the
                             "outside [0.0, 0.005]"]
   assert stored_config(NO_MARGIN) == SweepConfig(
       physics=Physics(contact_margin=0.0)).to_json()
+
+
+def test_the_calibrated_models_grid_so_far_is_sound():
+  """results/sweep: the full design with the calibrated defaults and the contact margin (issue
+  19), resumed across device calls; so far every chain-formation setup and static's goal search
+  at 180-270 cm, each trial once, no NaN, every overlap inside the bound, at the defaults."""
+  found = check_sweep(CALIBRATED, partial=True)
+  assert found.ok, found.problems
+  assert (found.n_setups, found.n_trials, found.n_missing, found.n_nan) == (9, 90_000, 15, 0)
+  assert stored_config(CALIBRATED) == SweepConfig().to_json()
 
 
 def test_the_readmes_command_for_the_first_grids_config_gives_it():
