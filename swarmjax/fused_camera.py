@@ -12,7 +12,9 @@ hit on it lies farther. The arithmetic of a hit is `perception.cast_rays`' own, 
 
 On a GPU the kernel is lowered by Pallas' Triton backend; elsewhere it runs in Pallas' interpret
 mode (XLA ops, slow: for tests). ``Physics.camera`` chooses it ("fused"); the default stays
-"xla" until a GPU has measured it (benchmarks/NOTES.md, "The fused camera").
+"xla" until issue 16's equivalence rule has passed for it (on an H100 the step ran 1.30x
+faster with it and its distances equalled XLA's bit for bit; benchmarks/NOTES.md, "The fused
+camera").
 """
 
 import functools
