@@ -90,7 +90,7 @@ def test_proximity_activation_falls_linearly_with_the_gap(gap, want):
 def chain_world(prey_distance):
   """Nest, then blue, green, red spaced d_chain along +x, and a prey ``prey_distance`` away."""
   setup = Setup(4, "static", prey_distance=prey_distance)
-  w = World(setup, P, None)
+  w = World(setup, P, Physics())
   step = P.d_chain + R_S
   xs = [P.r_nest + P.d_chain + k * step for k in range(3)]
   pose = jnp.array([[x, 0.0, 0.0] for x in xs] + [[0.3, -0.6, 0.0]], jnp.float32)
