@@ -43,8 +43,8 @@ import numpy as np  # noqa: E402
 import swarmjax as sj  # noqa: E402
 from swarmjax import fused_camera  # noqa: E402
 from benchmarks.stages import batch_start, compiled_cost, timed  # noqa: E402
-from swarmjax.codes import Colour  # noqa: E402
-from swarmjax.perception import Objects, camera, cast_rays, objects_seen, ray_angles  # noqa: E402
+from swarmjax.perception import Objects, camera, cast_rays, objects_seen, ray_angles, \
+  seen_objects, visible_to  # noqa: E402
 from swarmjax.trial import make_scene  # noqa: E402
 
 
@@ -69,21 +69,17 @@ def objects_seen_rays_minor(ray_dist, ray_obj, angles, scene, params) -> Objects
   n_obj = scene.centre.shape[0]
   returned = ray_dist <= params.d_camera
   hit = returned[None, :] & (ray_obj[None, :] == jnp.arange(n_obj)[:, None])  # (O, R)
-  seen = hit.any(-1)
-  dist = jnp.min(jnp.where(hit, ray_dist[None, :], jnp.inf), axis=-1)
-  bearing = jnp.arctan2(jnp.sum(jnp.where(hit, jnp.sin(angles)[None, :], 0.0), axis=-1),
-                        jnp.sum(jnp.where(hit, jnp.cos(angles)[None, :], 0.0), axis=-1))
-  return Objects(seen=seen, dist=jnp.where(seen, dist, jnp.inf),
-                 bearing=jnp.where(seen, bearing, 0.0),
-                 colour=jnp.where(seen, scene.colour, Colour.NONE))
+  return seen_objects(hit.any(-1), jnp.min(jnp.where(hit, ray_dist[None, :], jnp.inf), axis=-1),
+                      jnp.sum(jnp.where(hit, jnp.sin(angles)[None, :], 0.0), axis=-1),
+                      jnp.sum(jnp.where(hit, jnp.cos(angles)[None, :], 0.0), axis=-1),
+                      scene.colour)
 
 
 def variant(first_hit, per_object):
   """`perception.camera` with its two passes replaced."""
   def cam(index, pose, scene, params) -> Objects:
-    visible = scene.present & (jnp.arange(scene.centre.shape[0]) != index)
     angles = ray_angles(params.camera_bins)
-    ray_dist, ray_obj = first_hit(pose[:2], pose[2], angles, scene, visible)
+    ray_dist, ray_obj = first_hit(pose[:2], pose[2], angles, scene, visible_to(index, scene))
     return per_object(ray_dist, ray_obj, angles, scene, params)
   return cam
 
@@ -140,10 +136,8 @@ def main(argv=None):
   print(f"{device}: camera of {args.robots} robots, batch {args.batch}, r_init {args.r_init} m, "
         f"per trial:")
   reference = jax.device_get(batched(camera)(pose, ctrl))
-  kept = jax.device_get(jax.vmap(lambda p, c: jax.vmap(
-      fused_camera.object_table, in_axes=(0, 0, None, None))(
-          jnp.arange(w.n_robots), p, make_scene(p, c, w), params))(pose, ctrl))
-  print(f"  objects in range a robot: {kept[:, :, 4].sum(-1).mean():.2f} of {w.n_robots + 1}")
+  kept = jax.device_get(batched(fused_camera.object_table)(pose, ctrl))[:, :, fused_camera.KEEP]
+  print(f"  objects in range a robot: {kept.sum(-1).mean():.2f} of {w.n_robots + 1}")
   rows = []
   for name, (cam, dist_tol) in VARIANTS.items():
     if args.only and name != "as committed" and name not in args.only:

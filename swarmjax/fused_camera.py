@@ -24,15 +24,15 @@ import jax.numpy as jnp
 from jax.experimental import pallas as pl
 from jax.experimental.pallas import triton as plt
 
-from swarmjax.codes import Colour
 from swarmjax.config import Params
-from swarmjax.perception import Objects, Scene, ray_angles
+from swarmjax.perception import Objects, Scene, ray_angles, seen_objects, visible_to
 
 # An object is skipped when its nearest rim point lies this far (m) beyond d_camera: float32
 # rounding of a hit at the camera's range is about 1e-7 m, so no returned ray is lost.
 CULL_MARGIN_M = 1e-4
-# Rows of the per-observer object table the kernel reads (OBJECT_ROWS, padded objects).
-_X, _Y, _D2, _R2, _KEEP = range(5)
+# Rows of the per-observer object table the kernel reads (OBJECT_ROWS, padded objects); KEEP:
+# 1 where a ray can return the object.
+_X, _Y, _D2, _R2, KEEP = range(5)
 OBJECT_ROWS = 8
 # Rows of the kernel's output (4, padded objects): rays returned, nearest, sums of sin and cos.
 _COUNT, _NEAREST, _SIN, _COS = range(4)
@@ -67,12 +67,12 @@ def _kernel(rays_ref, heading_ref, table_ref, out_ref, *, n_obj: int, n_rays: in
       along = cos * x + sin * y
       perp2 = table_ref[_D2, o] - along**2
       half_chord2 = table_ref[_R2, o] - perp2
-      hits = lanes & (table_ref[_KEEP, o] > 0) & (half_chord2 >= 0) & (along > 0)
+      hits = lanes & (table_ref[KEEP, o] > 0) & (half_chord2 >= 0) & (along > 0)
       dist = jnp.where(hits, jnp.maximum(along - jnp.sqrt(jnp.maximum(half_chord2, 0.0)), 0.0),
                        jnp.inf)
       closer = dist < best
       return jnp.where(closer, dist, best), jnp.where(closer, o, obj)
-    return skip_unless(table_ref[_KEEP, o] > 0, update, carry)
+    return skip_unless(table_ref[KEEP, o] > 0, update, carry)
 
   best, obj = jax.lax.fori_loop(
       0, n_obj, first_hit,
@@ -90,7 +90,7 @@ def _kernel(rays_ref, heading_ref, table_ref, out_ref, *, n_obj: int, n_rays: in
               jnp.where(here, jnp.min(jnp.where(mine, best, jnp.inf)), nearest),
               jnp.where(here, jnp.sum(jnp.where(mine, sin_rel, 0.0)), sum_sin),
               jnp.where(here, jnp.sum(jnp.where(mine, cos_rel, 0.0)), sum_cos))
-    return skip_unless(table_ref[_KEEP, o] > 0, update, carry)
+    return skip_unless(table_ref[KEEP, o] > 0, update, carry)
 
   zero = jnp.zeros(out_ref.shape[1], jnp.float32)
   count, nearest, sum_sin, sum_cos = jax.lax.fori_loop(
@@ -107,7 +107,6 @@ def object_table(index, pose, scene: Scene, params: Params,
   ``observer_frame``), squared distance and radius, and whether a ray can return the object
   (visible, rim within range); O padded to a power of 2."""
   n_obj = scene.centre.shape[0]
-  visible = scene.present & (jnp.arange(n_obj) != index)
   rel = scene.centre - pose[:2]
   d2 = jnp.sum(rel**2, -1)  # as perception.cast_rays computes it
   if observer_frame:
@@ -115,7 +114,7 @@ def object_table(index, pose, scene: Scene, params: Params,
     rel = jnp.stack([c * rel[:, 0] + s * rel[:, 1], c * rel[:, 1] - s * rel[:, 0]], -1)
   in_range = jnp.sqrt(d2) - scene.radius <= params.d_camera + CULL_MARGIN_M
   rows = jnp.stack([rel[:, 0], rel[:, 1], d2, scene.radius**2,
-                    (visible & in_range).astype(rel.dtype)])
+                    (visible_to(index, scene) & in_range).astype(rel.dtype)])
   return jnp.pad(rows, ((0, OBJECT_ROWS - rows.shape[0]), (0, _pow2(n_obj) - n_obj)))
 
 
@@ -141,12 +140,10 @@ def camera(index, pose, scene: Scene, params: Params, cull: bool = True, num_war
                              observer_frame=observer_frame)
   out = pl.pallas_call(
       kernel, out_shape=jax.ShapeDtypeStruct((4, table.shape[1]), pose.dtype),
-      interpret=interpret, compiler_params=None if interpret else plt.CompilerParams(num_warps=num_warps),
+      interpret=interpret,
+      compiler_params=None if interpret else plt.CompilerParams(num_warps=num_warps),
       name="fused_camera")(rays, pose[2:3], table)[:, :n_obj]
-  seen = out[_COUNT] > 0
-  return Objects(seen=seen, dist=jnp.where(seen, out[_NEAREST], jnp.inf),
-                 bearing=jnp.where(seen, jnp.arctan2(out[_SIN], out[_COS]), 0.0),
-                 colour=jnp.where(seen, scene.colour, Colour.NONE))
+  return seen_objects(out[_COUNT] > 0, out[_NEAREST], out[_SIN], out[_COS], scene.colour)
 
 
 def gpu_lowering_text(n_robots: int, params: Params, **options) -> str:

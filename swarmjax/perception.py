@@ -74,9 +74,23 @@ def cast_rays(origin, heading, angles, scene: Scene, visible):
   return jnp.min(dist, axis=-1), obj
 
 
+def visible_to(index, scene: Scene) -> jax.Array:
+  """(n_obj,) bool: the objects robot ``index``'s rays can hit (present, and not itself)."""
+  return scene.present & (jnp.arange(scene.centre.shape[0]) != index)
+
+
+def seen_objects(seen, nearest, sum_sin, sum_cos, colour) -> Objects:
+  """Objects from per-object reductions over the rays that return each object (all (n_obj,)):
+  whether any does, the nearest distance they return, the sums of their angles' sines and
+  cosines (whose direction is the bearing) and the object's colour; unseen: inf, 0, NONE."""
+  return Objects(seen=seen, dist=jnp.where(seen, nearest, jnp.inf),
+                 bearing=jnp.where(seen, jnp.arctan2(sum_sin, sum_cos), 0.0),
+                 colour=jnp.where(seen, colour, Colour.NONE))
+
+
 def camera(index, pose, scene: Scene, params: Params) -> Objects:
   """Noise-free camera of robot ``index`` at ``pose`` (3,) = (x, y, heading)."""
-  visible = scene.present & (jnp.arange(scene.centre.shape[0]) != index)
+  visible = visible_to(index, scene)
   angles = ray_angles(params.camera_bins)
   ray_dist, ray_obj = cast_rays(pose[:2], pose[2], angles, scene, visible)
   return objects_seen(ray_dist, ray_obj, angles, scene, params)
@@ -88,14 +102,11 @@ def objects_seen(ray_dist, ray_obj, angles, scene: Scene, params: Params) -> Obj
   n_obj = scene.centre.shape[0]
   returned = ray_dist <= params.d_camera
   hit = returned[:, None] & (ray_obj[:, None] == jnp.arange(n_obj)[None, :])  # (R, O)
-  seen = hit.any(0)
-  dist = jnp.min(jnp.where(hit, ray_dist[:, None], jnp.inf), axis=0)
   # Sums over the rays as masked reductions (fused), not as matrix products.
-  bearing = jnp.arctan2(jnp.sum(jnp.where(hit, jnp.sin(angles)[:, None], 0.0), axis=0),
-                        jnp.sum(jnp.where(hit, jnp.cos(angles)[:, None], 0.0), axis=0))
-  return Objects(seen=seen, dist=jnp.where(seen, dist, jnp.inf),
-                 bearing=jnp.where(seen, bearing, 0.0),
-                 colour=jnp.where(seen, scene.colour, Colour.NONE))
+  return seen_objects(hit.any(0), jnp.min(jnp.where(hit, ray_dist[:, None], jnp.inf), axis=0),
+                      jnp.sum(jnp.where(hit, jnp.sin(angles)[:, None], 0.0), axis=0),
+                      jnp.sum(jnp.where(hit, jnp.cos(angles)[:, None], 0.0), axis=0),
+                      scene.colour)
 
 
 def add_camera_noise(key, objects: Objects, palette, params: Params) -> Objects:
@@ -123,9 +134,8 @@ def proximity(index, pose, scene: Scene, params: Params) -> jax.Array:
   Sensor j looks along ``2 pi j / n_proximity`` from the heading; its activation falls linearly
   from 1 at contact to 0 at ``proximity_range`` from the body edge.
   """
-  n_obj = scene.centre.shape[0]
-  visible = scene.present & (jnp.arange(n_obj) != index)
-  dist, _ = cast_rays(pose[:2], pose[2], ray_angles(params.n_proximity), scene, visible)
+  dist, _ = cast_rays(pose[:2], pose[2], ray_angles(params.n_proximity), scene,
+                      visible_to(index, scene))
   gap = dist - params.r_sbot
   return jnp.clip(1 - gap / params.proximity_range, 0.0, 1.0)
 

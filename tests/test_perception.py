@@ -169,7 +169,7 @@ def test_fused_camera_sees_what_the_camera_sees():
 def test_fused_camera_skips_only_objects_no_ray_can_return():
   sc = scene([(0.0, 0.0), (0.3, 0.0), (P.d_camera + R_S + 0.01, 0.3)], nest=(-3.0, 0.0))
   pose = jnp.array([0.0, 0.0, 0.3], jnp.float32)
-  keep = np.asarray(fused_camera.object_table(0, pose, sc, P))[4, :5]
+  keep = np.asarray(fused_camera.object_table(0, pose, sc, P))[fused_camera.KEEP, :5]
   np.testing.assert_array_equal(keep, [0, 1, 0, 0, 0])  # itself, in range, beyond, nest, prey
   fused = jax.tree_util.tree_map(np.asarray, fused_camera.camera(0, pose, sc, P))
   np.testing.assert_array_equal(fused.seen, look(sc, heading=0.3).seen)
