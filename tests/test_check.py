@@ -152,13 +152,13 @@ def test_the_calibrated_models_partial_grid_is_sound_but_for_two_trials_past_the
       physics=Physics(contact_margin=0.0)).to_json()
 
 
-def test_the_calibrated_models_grid_so_far_is_sound():
+def test_the_calibrated_models_grid_is_sound():
   """results/sweep: the full design with the calibrated defaults and the contact margin (issue
-  19), resumed across device calls; so far every chain-formation setup and static's goal search
-  at 180-270 cm, each trial once, no NaN, every overlap inside the bound, at the defaults."""
-  found = check_sweep(CALIBRATED, partial=True)
+  19), resumed across device calls: every setup, each trial once, no NaN, every overlap inside
+  the bound, at the defaults, with its summary and report."""
+  found = check_sweep(CALIBRATED)
   assert found.ok, found.problems
-  assert (found.n_setups, found.n_trials, found.n_missing, found.n_nan) == (9, 90_000, 15, 0)
+  assert (found.n_setups, found.n_trials, found.n_missing, found.n_nan) == (24, 240_000, 0, 0)
   assert stored_config(CALIBRATED) == SweepConfig().to_json()
 
 
