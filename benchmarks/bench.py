@@ -74,7 +74,8 @@ def bench_one(setup, batch, steps, params, physics, repeats):
                   "max_contacts": physics.max_contacts, "impl": physics.impl,
                   "contact_margin": physics.contact_margin,
                   "mass_matrix": physics.mass_matrix, "transmission": physics.transmission,
-                  "constraint": physics.constraint, "camera": physics.camera},
+                  "constraint": physics.constraint, "camera": physics.camera,
+                  "camera_run": physics.resolved_camera(jax.default_backend())},
       "batch": batch, "steps": steps, "repeats": repeats, "run_s": run_s, "run_s_all": times,
       "compile_s": compile_s, "trials_per_s": batch / run_s,
       "robot_steps_per_s": batch * steps * setup.n_robots / run_s,
@@ -109,7 +110,8 @@ def main(argv=None):
   parser.add_argument("--constraint", default=sj.Physics().constraint,
                       choices=config.CONSTRAINTS, help="Physics.constraint (contact rows)")
   parser.add_argument("--camera", default=sj.Physics().camera, choices=config.CAMERAS,
-                      help="Physics.camera (XLA's two passes or the fused Pallas kernel)")
+                      help="Physics.camera (XLA's two passes, the fused Pallas kernel, or auto: "
+                           "fused on a GPU)")
   parser.add_argument("--r-init", type=float, default=sj.Params().r_init,
                       help="placement radius (larger swarms need more room)")
   parser.add_argument("--out", default=os.path.join(os.path.dirname(__file__), "..", "results",
@@ -139,7 +141,7 @@ def main(argv=None):
               + {"recomputed": "", "constant": "-constM", "diagonal": "-diagM"}[args.mass_matrix]
               + ("-planarT" if args.transmission == "planar" else "")
               + ("-planarC" if args.constraint == "planar" else "")
-              + ("-fusedCam" if args.camera == "fused" else "") + ".json")
+              + ("-fusedCam" if result["physics"]["camera_run"] == "fused" else "") + ".json")
       with open(os.path.join(args.out, name), "w") as f:
         json.dump(result, f, indent=1)
       rows.append(result)

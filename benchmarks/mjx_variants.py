@@ -35,7 +35,7 @@ from swarmjax.world import mujoco, mjx  # noqa: E402
 # own), drop the actuators, drop the hinge, the substep function). "Newton 1/1" names one
 # iteration and one line-search step (the default has two iterations since 2026-12-20).
 ONE = dict(solver_iterations=1, ls_iterations=1)
-MJX_OWN = dict(mass_matrix="recomputed", transmission="mjx")
+MJX_OWN = dict(mass_matrix="recomputed", transmission="mjx", constraint="mjx")
 VARIANTS = {
     "Newton 4/4, eulerdamp on": (dict(solver_iterations=4, ls_iterations=4), 'eulerdamp="enable"',
                                  False, False, mjx.step),

@@ -219,7 +219,7 @@ MJX_IMPLS = ("jax", "warp")
 MASS_MATRICES = ("recomputed", "constant", "diagonal")
 TRANSMISSIONS = ("mjx", "planar")
 CONSTRAINTS = ("mjx", "planar")
-CAMERAS = ("xla", "fused")
+CAMERAS = ("auto", "xla", "fused")
 # Physics fields whose behaviour, before the field existed, was not its default of now: a
 # manifest or table that predates one is read with this value.
 PHYSICS_BEFORE_ITS_FIELD = {"matmul_precision": "default", "mass_matrix": "recomputed",
@@ -306,21 +306,27 @@ class Physics:
   # each robot's x and y slides take the contact normal, its hinge the normal's moment about
   # the robot's centre; exact for this scene's frictionless sphere contacts, refused for any
   # other model). Like "planar" transmission it needs a mass_matrix other than "recomputed".
-  constraint: str = "mjx"
+  # "planar" is the default since it passed issue 16's equivalence rule (2026-12-21, H100;
+  # benchmarks/NOTES.md, "The closed-form contact rows").
+  constraint: str = "planar"
   # Not physics but the step's other implementation choice, kept here so that manifests,
   # ``--physics`` and issue 16's equivalence rule cover it: the camera as XLA's two passes over
   # (rays x objects) ("xla", perception.camera) or as one Pallas kernel a robot that skips the
   # objects out of range ("fused", swarmjax.fused_camera; on a GPU through Triton, elsewhere
-  # interpreted and slow). The same hits, distances within float32 rounding.
-  camera: str = "xla"
+  # interpreted and slow). The same hits, distances within float32 rounding. "auto", the
+  # default since the fused kernel passed the equivalence rule (2026-12-21, H100): "fused" on a
+  # GPU, "xla" on any other backend (``resolved_camera``); a manifest records the device.
+  camera: str = "auto"
 
   def __post_init__(self):
     require(self.impl in MJX_IMPLS, f"impl must be one of {MJX_IMPLS}, got {self.impl!r}")
     require(self.mass_matrix in MASS_MATRICES,
             f"mass_matrix must be one of {MASS_MATRICES}, got {self.mass_matrix!r}")
-    require(self.impl == "jax" or (self.mass_matrix, self.transmission) == ("recomputed", "mjx"),
-            f"impl={self.impl!r} runs its own step: it needs mass_matrix='recomputed' and "
-            f"transmission='mjx', got {self.mass_matrix!r} and {self.transmission!r}")
+    require(self.impl == "jax" or (self.mass_matrix, self.transmission, self.constraint)
+            == ("recomputed", "mjx", "mjx"),
+            f"impl={self.impl!r} runs its own step: it needs mass_matrix='recomputed', "
+            f"transmission='mjx' and constraint='mjx', got {self.mass_matrix!r}, "
+            f"{self.transmission!r} and {self.constraint!r}")
     require(self.mass_matrix == "recomputed" or self.integrator == "Euler",
             f"mass_matrix={self.mass_matrix!r} needs integrator='Euler', got {self.integrator!r}")
     require(self.transmission in TRANSMISSIONS,
@@ -366,7 +372,14 @@ class Physics:
     """The physics the first full grid (results/sweep-v1) was made with: MJX's own step, one
     Newton iteration."""
     return cls(mass_matrix="recomputed", transmission="mjx", solver_iterations=1,
-               contact_margin=0.0)
+               contact_margin=0.0, constraint="mjx", camera="xla")
+
+  def resolved_camera(self, backend: str) -> str:
+    """The camera that runs on ``backend`` (jax.default_backend()): "auto" is "fused" on a GPU,
+    where Triton compiles it, and "xla" elsewhere."""
+    if self.camera != "auto":
+      return self.camera
+    return "fused" if backend == "gpu" else "xla"
 
   def check(self, params: Params) -> None:
     """The substeps must add up to one control step."""

@@ -11,8 +11,8 @@ ray can return it, and it cannot occlude an object that a ray returns within ran
 hit on it lies farther. The arithmetic of a hit is `perception.cast_rays`' own, in its order.
 
 On a GPU the kernel is lowered by Pallas' Triton backend; elsewhere it runs in Pallas' interpret
-mode (XLA ops, slow: for tests). ``Physics.camera`` chooses it ("fused"); the default stays
-"xla" until issue 16's equivalence rule has passed for it (on an H100 the step ran 1.30x
+mode (XLA ops, slow: for tests). ``Physics.camera`` chooses it ("fused"); the default "auto"
+runs it on a GPU since it passed issue 16's equivalence rule (on an H100 the step ran 1.30x
 faster with it and its distances equalled XLA's bit for bit; benchmarks/NOTES.md, "The fused
 camera").
 """

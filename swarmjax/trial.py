@@ -139,7 +139,8 @@ def make_scene(pose, ctrl: Controller, w: World) -> Scene:
 
 def observe(pose, scene: Scene, w: World) -> Objects:
   """Noise-free camera of every robot: Objects with arrays (n, n_obj)."""
-  return jax.vmap(CAMERA_FUNCTIONS[w.physics.camera], in_axes=(0, 0, None, None))(
+  fn = CAMERA_FUNCTIONS[w.physics.resolved_camera(jax.default_backend())]
+  return jax.vmap(fn, in_axes=(0, 0, None, None))(
       jnp.arange(w.n_robots), pose, scene, w.params)
 
 

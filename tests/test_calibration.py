@@ -196,7 +196,7 @@ def test_a_folder_recorded_before_a_physics_or_model_field_existed_is_claimed_as
     tmp_path):
   # Fields missing from an old manifest read as the code that wrote it behaved: for the fields
   # whose default moved, config.PHYSICS_BEFORE_ITS_FIELD and config.MODEL_BEFORE_ITS_FIELD.
-  then = Physics(mass_matrix="recomputed", transmission="mjx")
+  then = Physics(mass_matrix="recomputed", transmission="mjx", constraint="mjx", camera="xla")
   then_model = Model(joiner_motion="away")
   config = cal.CalibrationConfig(variants=(cal.Variant("defaults", then_model),), seeds=(0, 1),
                                  steps=10, physics=then)

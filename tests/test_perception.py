@@ -187,10 +187,15 @@ def test_physics_camera_chooses_observe_s_camera():
   pose = jnp.array([[0.3, 0.0, 0.1], [0.6, 0.1, 2.0], [0.2, 0.4, -1.0], [-0.3, -0.2, 0.5]])
   ctrl = swarm(member(Colour.BLUE), member(Colour.GREEN), member(Colour.NONE),
                member(Colour.NONE, State.FORWARD_EXPLORER))
-  views = [jax.tree_util.tree_map(np.asarray, observe(
-      pose, make_scene(pose, ctrl, w), w)) for w in (World(setup, P, Physics()),
-                                                     World(setup, P, Physics(camera="fused")))]
+  views = [jax.tree_util.tree_map(np.asarray, observe(pose, make_scene(pose, ctrl, w), w))
+           for w in (World(setup, P, Physics(camera=c)) for c in ("xla", "fused", "auto"))]
   np.testing.assert_array_equal(views[0].seen, views[1].seen)
   np.testing.assert_allclose(views[0].bearing, views[1].bearing, atol=1e-5)
+  # The default, "auto": the fused kernel where Triton compiles it, XLA's passes elsewhere.
+  assert Physics().camera == "auto"
+  assert [Physics().resolved_camera(b) for b in ("gpu", "cpu", "tpu")] == ["fused", "xla", "xla"]
+  assert Physics(camera="fused").resolved_camera("cpu") == "fused"
+  here = views[1] if jax.default_backend() == "gpu" else views[0]
+  jax.tree_util.tree_map(np.testing.assert_array_equal, views[2], here)
   with pytest.raises(ValueError, match="camera must be one of"):
     Physics(camera="raster")

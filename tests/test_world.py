@@ -14,7 +14,8 @@ from swarmjax import world
 from swarmjax.config import MAX_OVERLAP_M, Params, Physics, Setup
 
 P, PH = Params(), Physics()
-MJX_OWN_STEP = dict(mass_matrix="recomputed", transmission="mjx")  # mjx.step, as MJX ships it
+# mjx.step, as MJX ships it
+MJX_OWN_STEP = dict(mass_matrix="recomputed", transmission="mjx", constraint="mjx")
 
 
 @functools.lru_cache(maxsize=None)
@@ -263,21 +264,23 @@ def test_the_planar_constraint_rows_are_mjx_s():
 
 
 def test_the_planar_constraint_gives_mjx_s_trajectory():
-  # The collisions of the first test under the default step with the closed-form rows.
+  # The collisions of the first test under the default step (closed-form rows) and with MJX's
+  # make_constraint.
   pose = [[0.3, 0.6, 0.0], [0.7, 0.6, np.pi], [0.5, 0.0, np.pi]]
   wheels = [[1.0, 1.0], [1.0, 0.8], [0.7, 1.0]]
-  default, gaps_default = drive(pose, wheels, 60)
-  planar, gaps_planar = drive(pose, wheels, 60, Physics(constraint="planar"))
-  assert gaps_default.min() < 0
-  np.testing.assert_allclose(np.asarray(planar.qpos), np.asarray(default.qpos), atol=1e-5)
-  np.testing.assert_allclose(gaps_planar, gaps_default, atol=1e-5)
+  assert Physics().constraint == "planar"
+  rows, gaps_rows = drive(pose, wheels, 60, Physics(constraint="mjx"))
+  planar, gaps_planar = drive(pose, wheels, 60)
+  assert gaps_rows.min() < 0
+  np.testing.assert_allclose(np.asarray(planar.qpos), np.asarray(rows.qpos), atol=1e-5)
+  np.testing.assert_allclose(gaps_planar, gaps_rows, atol=1e-5)
 
 
 def test_the_planar_constraint_is_refused_where_it_would_be_wrong():
   with pytest.raises(ValueError, match="constraint must be one of"):
     Physics(constraint="sparse")
   with pytest.raises(ValueError, match="needs constraint='mjx'"):
-    Physics(constraint="planar", **MJX_OWN_STEP)
+    Physics(**{**MJX_OWN_STEP, "constraint": "planar"})
   robot = ('<mujoco><worldbody><body><joint type="slide" axis="1 0 0"{}/><joint type="slide" '
            'axis="0 1 0"/><joint type="hinge" axis="0 0 1"/><geom type="sphere" size="0.05" '
            'condim="1" pos="{}"/></body></worldbody></mujoco>')
@@ -316,7 +319,7 @@ def test_mass_matrix_is_refused_unless_known_and_under_mjx_jax():
     Physics(mass_matrix="sparse")
   with pytest.raises(ValueError, match="impl='warp' runs its own step"):
     Physics(impl="warp")
-  Physics(impl="warp", mass_matrix="recomputed", transmission="mjx")
+  Physics(impl="warp", **MJX_OWN_STEP)
   with pytest.raises(ValueError, match="needs integrator='Euler'"):
     Physics(mass_matrix="diagonal", integrator="implicitfast")
   with pytest.raises(ValueError, match=r"needs max_contacts in \[1, 16\]"):
