@@ -4,13 +4,16 @@
 # The sweep runs in a process session of its own (setsid) in $LIVE, outside the working tree that
 # every call replaces, so it keeps the GPU busy between calls for as long as the machine stays
 # warm. Each call starts it unless it is running, waits up to WAIT seconds (or until it ends),
-# then packs the folder as it stands into $OUT/sweep.tgz. A fresh machine starts from the
-# results/sweep that travelled with the tree. Every file of a sweep is written whole (renamed) and
+# then packs the folder's tables and chunks as they stand into $OUT/sweep.tgz (the summary, report
+# and figures are rebuilt here by `swarmjax report`); an archive past 15 MiB, as a whole grid's
+# is, comes back in parts (sweep.tgz.part-00, -01, ...: a file of $OUT may hold 16 MiB). A fresh
+# machine starts from the results/sweep that travelled with the tree. Every file of a sweep is written whole (renamed) and
 # a resumed sweep drops stale chunks, so any snapshot resumes correctly.
 #
 # Usage (on the device): bash benchmarks/device_sweep.sh WAIT COMMIT   (COMMIT: git commit of
 #   the tree, recorded in every chunk, since the tree travels without .git)
-# Here, after each call: rm -rf results/sweep && tar xzf <files_at>/sweep.tgz
+# Here, after each call: rm -rf results/sweep && cat <files_at>/sweep.tgz* | tar xz
+#   (then, once the grid is whole: swarmjax report results/sweep && swarmjax check results/sweep)
 # For a dry run elsewhere: SWARMJAX_SKIP_SETUP=1 SWARMJAX_LIVE=<dir> SWEEP_ARGS="--preset smoke"
 WAIT=${1:-540}
 LIVE=${SWARMJAX_LIVE:-/tmp/live}
@@ -47,7 +50,11 @@ sleep 1
 while running && [ $(($(date +%s) - start)) -lt "$WAIT" ]; do sleep 5; done
 running && echo "still running after ${WAIT} s" || echo "sweep process ended"
 tar czf "$OUT/sweep.tgz" --ignore-failed-read --warning=no-file-removed --warning=no-file-changed \
-  --exclude='*.tmp-*' --exclude=.lock -C "$LIVE" results/sweep
+  --exclude='*.tmp-*' --exclude=.lock --exclude=figures --exclude=report.md \
+  --exclude=summary.csv -C "$LIVE" results/sweep
+if [ "$(stat -c %s "$OUT/sweep.tgz")" -gt $((15 * 1024 * 1024)) ]; then
+  split -b 15M -d "$OUT/sweep.tgz" "$OUT/sweep.tgz.part-" && rm "$OUT/sweep.tgz"
+fi
 grep -v -i warp "$LIVE/sweep.log" >"$OUT/sweep.log"
 tail -n 25 "$OUT/sweep.log"
 ls "$LIVE/results/sweep" "$LIVE"/results/sweep/.chunks/* 2>/dev/null | tr '\n' ' '

@@ -28,8 +28,8 @@ class Experiment:
   column that tells its setups of one strategy apart, and axis_title its panel title (a format
   string of the value); measures: (column, label) of the per-trial measures its figures map;
   best_by: (summary column, ascending) sort keys, best cell first; best_table: (header, format
-  string of a summary row ``r``) columns of its best-pairs table; figures: names of the extra
-  figures of ``swarmjax.report`` it gets.
+  string of a summary row ``r``) columns of its best-pairs table; figures and tables: names of
+  the extra figures and tables of ``swarmjax.report`` it gets.
   """
 
   specs: Callable
@@ -40,6 +40,7 @@ class Experiment:
   best_by: tuple
   best_table: tuple
   figures: tuple = ()
+  tables: tuple = ()
 
 
 @dataclasses.dataclass(frozen=True)
@@ -89,7 +90,7 @@ EXPERIMENTS = {
                      "{r.success_rate:.2f} ({r.success_low95:.2f}-{r.success_high95:.2f})"),
                     ("completion time (s)",
                      "{r.completion_time_s_mean:.0f} +- {r.completion_time_s_sd:.0f}")),
-        figures=("distance", "over_time")),
+        figures=("distance", "over_time"), tables=("held_out",)),
 }
 
 

@@ -235,6 +235,33 @@ FIGURES = {
 }
 
 
+def held_out_markdown(sub: pd.DataFrame) -> list:
+  """Per goal-search setup: the pair chosen on the even seeds, its success on the odd ones with
+  the 95% interval (the rate the distance figure draws), the same pair over every seed, the
+  best cell over every seed (biased upwards) and the grid mean."""
+  from swarmjax.summary import wilson_interval
+  lines = ["Success at the pair chosen on the even seeds, measured on the odd ones (an honest "
+           "estimate of the best pair's rate), beside the largest cell over all seeds (biased "
+           "upwards) and the grid mean.", "",
+           "| setup | pair (P expl->chain, P chain->expl) | held out (95% interval) | that pair, "
+           "all seeds | best cell | grid mean |", "| --- | ---: | ---: | ---: | ---: | ---: |"]
+  order = sub[["strategy", "prey_distance_cm", "setup_id"]].drop_duplicates().sort_values(
+      ["strategy", "prey_distance_cm"])
+  for setup_id in order["setup_id"]:
+    setup = sub[sub["setup_id"] == setup_id]
+    pair, held_out = split_half_best(setup)
+    k, n = int(held_out["success"].sum()), len(held_out)
+    low, high = wilson_interval(k, n)
+    cells = setup.groupby(["p_expl_chain", "p_chain_expl"])["success"].mean()
+    lines.append(f"| {setup_id} | {pair[0]:g}, {pair[1]:g} | {k / n:.2f} ({float(low):.2f}-"
+                 f"{float(high):.2f}) | {cells[pair]:.2f} | {cells.max():.2f} | "
+                 f"{cells.mean():.3f} |")
+  return lines
+
+
+TABLES = {"held_out": held_out_markdown}
+
+
 def _shared_scale(trials: pd.DataFrame, metric: str) -> tuple:
   """(largest cell mean, largest cell sd) of ``metric`` over every setup of ``trials``."""
   means, sds = zip(*(grid_stats(t, metric)[2:] for _, t in trials.groupby("setup_id")))
@@ -280,6 +307,8 @@ def write_report(out_dir: str) -> str:
               "figures above choose the pair on the even seeds and report the odd ones.", ""]
     lines += best_pairs_markdown(summary, experiment)
     lines.append("")
+    for table in record.tables:
+      lines += TABLES[table](sub) + [""]
     scales = {metric: _shared_scale(sub, metric) for metric, _ in metrics}
     for setup_id in sorted(sub["setup_id"].unique()):
       lines.append(f"### {setup_id}")

@@ -209,6 +209,13 @@ def test_the_best_pair_is_chosen_on_the_even_seeds_and_reported_on_the_odd_ones(
   assert pair == (0.1, 0.01)  # best on the even seeds, though not on the odd ones
   assert set(held_out["seed"]) == {1, 3, 5, 7, 9}
   assert held_out["success"].mean() == pytest.approx(0.2)
+  # report.md's held-out table: that pair's odd seeds (1 of 5, Wilson's 95% interval), the pair
+  # over all seeds (6 of 10), the best cell (the other pair's 8 of 10) and the grid mean.
+  from swarmjax.report import held_out_markdown
+  frame = pd.DataFrame(rows).assign(setup_id="goal_search-static-d180", strategy="static",
+                                    prey_distance_cm=180.0)
+  assert held_out_markdown(frame)[-1] == (
+      "| goal_search-static-d180 | 0.1, 0.01 | 0.20 (0.04-0.62) | 0.60 | 0.80 | 0.700 |")
 
 
 def test_compare_finds_a_grid_equal_to_itself_and_names_the_setup_that_changed(sweep_copy, capsys):
