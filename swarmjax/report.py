@@ -156,13 +156,22 @@ def split_half_best(trials: pd.DataFrame) -> tuple:
   return pair, odd
 
 
+def held_out_success(trials: pd.DataFrame) -> tuple:
+  """split_half_best's (pair, odd-seed trials) and, of those trials, (successes, count, the 95%
+  interval's low and high ends)."""
+  from swarmjax.summary import wilson_interval
+  pair, held_out = split_half_best(trials)
+  k, n = int(held_out["success"].sum()), len(held_out)
+  low, high = wilson_interval(k, n)
+  return pair, held_out, (k, n, float(low), float(high))
+
+
 def distance_figure(sub: pd.DataFrame, path: str) -> None:
   """Goal search against the prey distance, one line per strategy, at each distance's best pair
   chosen on the even seeds and measured on the odd ones (so the maximum over 100 cells does not
   bias it): success rate with its 95% interval, and the median completion time of the trials
   that succeeded."""
   import matplotlib.pyplot as plt
-  from swarmjax.summary import wilson_interval
   fig, axes = plt.subplots(1, 2, figsize=(10, 3.9), layout="constrained")
   for colour, strategy in zip(("tab:blue", "tab:orange", "tab:green"), STRATEGIES):
     rows = sub[sub["strategy"] == strategy]
@@ -170,13 +179,11 @@ def distance_figure(sub: pd.DataFrame, path: str) -> None:
       continue
     x, rate, low, high, median = [], [], [], [], []
     for distance, setup in rows.groupby("prey_distance_cm"):
-      _, held_out = split_half_best(setup)
-      k, n = int(held_out["success"].sum()), len(held_out)
-      lo, hi = wilson_interval(k, n)
+      _, held_out, (k, n, lo, hi) = held_out_success(setup)
       x.append(distance)
       rate.append(k / n)
-      low.append(k / n - float(lo))
-      high.append(float(hi) - k / n)
+      low.append(k / n - lo)
+      high.append(hi - k / n)
       won = held_out.loc[held_out["success"].astype(bool), "completion_time_s"]
       median.append(float(won.median()) if len(won) else np.nan)
     axes[0].errorbar(x, rate, yerr=[low, high], color=colour, marker="o", capsize=3,
@@ -239,7 +246,6 @@ def held_out_markdown(sub: pd.DataFrame) -> list:
   """Per goal-search setup: the pair chosen on the even seeds, its success on the odd ones with
   the 95% interval (the rate the distance figure draws), the same pair over every seed, the
   best cell over every seed (biased upwards) and the grid mean."""
-  from swarmjax.summary import wilson_interval
   lines = ["Success at the pair chosen on the even seeds, measured on the odd ones (an honest "
            "estimate of the best pair's rate), beside the largest cell over all seeds (biased "
            "upwards) and the grid mean.", "",
@@ -249,13 +255,10 @@ def held_out_markdown(sub: pd.DataFrame) -> list:
       ["strategy", "prey_distance_cm"])
   for setup_id in order["setup_id"]:
     setup = sub[sub["setup_id"] == setup_id]
-    pair, held_out = split_half_best(setup)
-    k, n = int(held_out["success"].sum()), len(held_out)
-    low, high = wilson_interval(k, n)
+    pair, _, (k, n, low, high) = held_out_success(setup)
     cells = setup.groupby(["p_expl_chain", "p_chain_expl"])["success"].mean()
-    lines.append(f"| {setup_id} | {pair[0]:g}, {pair[1]:g} | {k / n:.2f} ({float(low):.2f}-"
-                 f"{float(high):.2f}) | {cells[pair]:.2f} | {cells.max():.2f} | "
-                 f"{cells.mean():.3f} |")
+    lines.append(f"| {setup_id} | {pair[0]:g}, {pair[1]:g} | {k / n:.2f} ({low:.2f}-{high:.2f}) "
+                 f"| {cells[pair]:.2f} | {cells.max():.2f} | {cells.mean():.3f} |")
   return lines
 
 
