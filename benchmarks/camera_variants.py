@@ -29,6 +29,7 @@ timed as `stages.py` times its stages.
 """
 
 import argparse
+import functools
 import json
 import os
 import sys
@@ -85,9 +86,8 @@ def variant(first_hit, per_object):
 
 
 def fused(**options):
-  def cam(index, pose, scene, params) -> Objects:
-    return fused_camera.camera(index, pose, scene, params, **options)
-  return cam
+  """`swarmjax.fused_camera.camera` with these options."""
+  return functools.partial(fused_camera.camera, **options)
 
 
 # A first hit compiled apart rounds its projection differently by an ulp or so, which the

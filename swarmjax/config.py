@@ -220,6 +220,9 @@ MASS_MATRICES = ("recomputed", "constant", "diagonal")
 TRANSMISSIONS = ("mjx", "planar")
 CONSTRAINTS = ("mjx", "planar")
 CAMERAS = ("auto", "xla", "fused")
+# The JAX backend where the fused camera compiles (through Pallas' Triton lowering); on any other
+# it runs interpreted. "auto" picks it there (Physics.resolved_camera).
+FUSED_CAMERA_BACKEND = "gpu"
 # Physics fields whose behaviour, before the field existed, was not its default of now: a
 # manifest or table that predates one is read with this value.
 PHYSICS_BEFORE_ITS_FIELD = {"matmul_precision": "default", "mass_matrix": "recomputed",
@@ -375,11 +378,11 @@ class Physics:
                contact_margin=0.0, constraint="mjx", camera="xla")
 
   def resolved_camera(self, backend: str) -> str:
-    """The camera that runs on ``backend`` (jax.default_backend()): "auto" is "fused" on a GPU,
-    where Triton compiles it, and "xla" elsewhere."""
+    """The camera that runs on ``backend`` (jax.default_backend()): "auto" is "fused" where
+    Triton compiles it (FUSED_CAMERA_BACKEND, a GPU), and "xla" elsewhere."""
     if self.camera != "auto":
       return self.camera
-    return "fused" if backend == "gpu" else "xla"
+    return "fused" if backend == FUSED_CAMERA_BACKEND else "xla"
 
   def check(self, params: Params) -> None:
     """The substeps must add up to one control step."""

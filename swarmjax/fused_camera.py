@@ -24,7 +24,7 @@ import jax.numpy as jnp
 from jax.experimental import pallas as pl
 from jax.experimental.pallas import triton as plt
 
-from swarmjax.config import Params
+from swarmjax.config import FUSED_CAMERA_BACKEND, Params
 from swarmjax.perception import Objects, Scene, ray_angles, seen_objects, visible_to
 
 # An object is skipped when its nearest rim point lies this far (m) beyond d_camera: float32
@@ -126,11 +126,11 @@ def camera(index, pose, scene: Scene, params: Params, cull: bool = True, num_war
   observer_frame: turn the objects into the robot's frame once instead of turning every ray
   (no sine or cosine a lane; other float32 rounding, for comparison).
   num_warps: warps a program (Triton's; a program holds one observer's rays).
-  interpret: Pallas' interpret mode; None picks it on any backend but a GPU.
+  interpret: Pallas' interpret mode; None picks it on any backend but FUSED_CAMERA_BACKEND (a GPU).
   """
   n_obj, n_rays = scene.centre.shape[0], params.camera_bins
   if interpret is None:
-    interpret = jax.default_backend() != "gpu"
+    interpret = jax.default_backend() != FUSED_CAMERA_BACKEND
   angles = ray_angles(n_rays).astype(pose.dtype)
   rays = jnp.pad(jnp.stack([angles, jnp.sin(angles), jnp.cos(angles)]),
                  ((0, 1), (0, _pow2(n_rays) - n_rays)))
