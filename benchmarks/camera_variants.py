@@ -13,8 +13,8 @@ change only how those passes are laid out for XLA:
   loop kernel, no reduction), the second as committed;
 - ``unrolled, rays minor``: both;
 - ``fused ...``: `swarmjax.fused_camera`, both passes in one Pallas kernel a robot (Triton on a
-  GPU), skipping the objects out of range unless "no cull", with 32, 64 or 128 threads (1, 2
-  or 4 warps) a program,
+  GPU), skipping the objects out of range unless "no cull", with 32, 64, 128 or 256 threads
+  (1, 2, 4 or 8 warps) a program,
   and with the objects turned into the observer's frame instead of every ray ("observer frame").
 
 Every variant is checked against the committed camera on the same batch before it is timed:
@@ -103,6 +103,7 @@ VARIANTS = {
     "fused": (fused(), DIST_TOLERANCE_M),
     "fused, no cull": (fused(cull=False), DIST_TOLERANCE_M),
     # Named by threads, not warps: the device scripts drop log lines with that word in them.
+    "fused, 256 threads": (fused(num_warps=8), DIST_TOLERANCE_M),
     "fused, 64 threads": (fused(num_warps=2), DIST_TOLERANCE_M),
     "fused, 32 threads": (fused(num_warps=1), DIST_TOLERANCE_M),
     "fused, observer frame": (fused(observer_frame=True), DIST_TOLERANCE_M),

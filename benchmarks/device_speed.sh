@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # One device call for issue 16: the 10-robot goal-search rate of the default physics at STEPS
-# steps (batch 8,192; 10,000 by default, issue 16's card), the NumPy + MuJoCo C reference on the
-# machine's CPU cores, then the lever: S MJX substeps per control step instead of 5 (timestep
+# steps (batch $BATCH, 8,192 unless set; 10,000 steps by default, issue 16's card), the NumPy + MuJoCo C reference on the
+# machine's CPU cores, then the lever: S MJX substeps per control step instead of the default's (timestep
 # 0.1/S s), its rate at LEVER_STEPS, the written-in-advance equivalence rule against the default
 # (benchmarks/equivalence.py) and its kernels per control step beside the default's; MARGIN
 # (m) gives the lever's contacts a margin too (Physics.contact_margin). Most important first: a
@@ -22,7 +22,7 @@ LEVER="--physics substeps=$S --physics timestep=$DT --physics contact_margin=$MA
 mkdir -p "$OUT/bench"
 run() { local limit=$1; shift; echo "== $*" | tee -a "$OUT/speed.log"
         timeout "$limit" "$@" 2>&1 | grep -v -i warp | tee -a "$OUT/speed.log"; }
-B="python3 benchmarks/bench.py --out $OUT/bench --batch 8192"
+B="python3 benchmarks/bench.py --out $OUT/bench --batch ${BATCH:-8192}"
 run 200 $B --steps "$STEPS"
 JAX_PLATFORMS=cpu run 45 python3 benchmarks/bench_reference.py --steps 1000 --out "$OUT/bench"
 run 120 $B --steps "$LEVER_STEPS" --substeps "$S" --contact-margin "$MARGIN"

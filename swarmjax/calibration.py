@@ -196,6 +196,19 @@ def _write_chunk(frame: pd.DataFrame, path: str) -> pd.DataFrame:
   return frame
 
 
+def _resumed_chunk(path: str, rows: pd.DataFrame) -> pd.DataFrame:
+  """The chunk an earlier run wrote at ``path``, refused unless it holds ``rows``: a run whose
+  chunks were of another size (``--chunk``, or another device's default) cut the trials
+  elsewhere."""
+  frame = pd.read_parquet(path)
+  same = len(frame) == len(rows) and all(
+      np.array_equal(frame[c].to_numpy(), rows[c].to_numpy()) for c in rows.columns)
+  require(same, f"{path} holds other trials than this run's chunk of {len(rows)}: it was "
+          f"written with chunks of {len(frame)} trials; pass --chunk {len(frame)} to resume it, "
+          "or use another folder")
+  return frame
+
+
 def batch_inputs(setup, params: Params, steps: int, rows: pd.DataFrame, by_name: dict) -> tuple:
   """(seeds, knobs) as JAX arrays for trial rows (variant, strategy, p_expl_chain, p_chain_expl,
   seed), checked before any compute; ``by_name``: variant name -> Variant."""
@@ -233,15 +246,15 @@ def run_calibration(config: CalibrationConfig, out_dir: str, chunk: Optional[int
     trials = config.trials(variants)
     for n in config.robots:
       setup = cfg.Setup(n, None)
-      size = chunk or auto_chunk(n, params, 1)
+      size = chunk or auto_chunk(n, params, config.physics, 1)
       n_chunks = math.ceil(len(trials) / size)
       fn = compiled = None
       for k in range(n_chunks):
         path = os.path.join(out_dir, "chunks", f"g{g}-n{n}-{k:04d}.parquet")
-        if os.path.exists(path):
-          frames.append(pd.read_parquet(path))
-          continue
         rows = trials.iloc[k * size:(k + 1) * size]
+        if os.path.exists(path):
+          frames.append(_resumed_chunk(path, rows))
+          continue
         pad = size - len(rows)
         padded = pd.concat([rows, rows.iloc[[-1] * pad]]) if pad else rows
         seeds, k_all = batch_inputs(setup, params, config.steps, padded, by_name)

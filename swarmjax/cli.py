@@ -140,8 +140,9 @@ def build_parser() -> argparse.ArgumentParser:
                      "(default: none, the full grid)")
   sweep.add_argument("--out", default=os.path.join("results", "sweep"),
                      help="output folder (default: %(default)s)")
-  sweep.add_argument("--chunk", type=int, help="trials per compiled batch (default: sized to "
-                     "the device's memory, a multiple of the device count)")
+  sweep.add_argument("--chunk", type=int, help="trials per compiled batch, which holds whole "
+                     "chunks of the setups of one scene (default: sized to the device's memory, "
+                     "at most 32,768 a GPU and 128 a CPU, a multiple of the device count)")
   sweep.add_argument("--overwrite", action="store_true",
                      help="replace a folder that holds a sweep with another config")
   sweep.add_argument("--param", action="append", metavar="NAME=VALUE",

@@ -244,8 +244,11 @@ class Physics:
   and yaw axes, force-limited; ``timestep`` x ``substeps`` must equal ``Params.t_control``.
   Why each default (measured): benchmarks/NOTES.md, "Physics settings"."""
 
-  timestep: float = 0.02
-  substeps: int = 5
+  # 4 substeps of 25 ms, since they passed issue 16's equivalence rule with a 3 mm contact
+  # margin (H100, 2026-12-21: 1.17x the rate of 5 substeps of 20 ms with 2 mm, the same 13 of 15
+  # calibration claims; benchmarks/NOTES.md, "Four substeps with a 3 mm margin, adopted").
+  timestep: float = 0.025
+  substeps: int = 4
   kv_forward: float = 30.0  # N s/m: velocity-servo gain along the heading
   kv_lateral: float = 30.0  # N s/m: holds the sideways speed at zero (no side slip)
   kv_yaw: float = 0.06  # N m s/rad
@@ -265,10 +268,12 @@ class Physics:
   # impact that the softened contacts of a long timestep cannot stop in time (MuJoCo keeps a
   # contact's time constant at least two timesteps) ends shallower. 0 is MuJoCo's default.
   # Each geom carries half of it: MuJoCo C and MJX both add a pair's two geom margins. At the
-  # default v_max two robots meeting head-on close 6 mm a substep and, with no margin, overlap
-  # by up to 5.9 mm (the phase of their last substep apart decides; tests/test_world.py): 2 mm
-  # keeps them within 3.9 mm. The first grid and the partial grid of b9578e3 ran without one.
-  contact_margin: float = 0.002
+  # default v_max two robots meeting head-on close 7.5 mm a substep of 25 ms, and how deep they
+  # meet depends on the phase of their last substep apart (tests/test_world.py): with 2 mm up
+  # to 4.98 mm, with the default 3 mm up to 4.35 mm, inside the 5 mm bound (at 5 substeps,
+  # 6 mm a substep, 2 mm kept them within 3.9 mm). The first grid and the partial grid of
+  # b9578e3 ran without one, the grid in results/sweep with 2 mm at 5 substeps (``v2``).
+  contact_margin: float = 0.003
   # JAX matmul precision of MJX's products (mass matrix, contact Jacobians, the Newton Hessian):
   # "default" lets H100/H200 use TF32 (10-bit mantissa), "highest" is float32 throughout; the
   # same on CPU. benchmarks/NOTES.md ("TF32") has what each gives on the GPU.
@@ -375,7 +380,13 @@ class Physics:
     """The physics the first full grid (results/sweep-v1) was made with: MJX's own step, one
     Newton iteration."""
     return cls(mass_matrix="recomputed", transmission="mjx", solver_iterations=1,
-               contact_margin=0.0, constraint="mjx", camera="xla")
+               contact_margin=0.0, constraint="mjx", camera="xla", substeps=5, timestep=0.02)
+
+  @classmethod
+  def v2(cls) -> "Physics":
+    """The physics the calibrated model's full grid (results/sweep) was made with: 5 substeps
+    of 20 ms, a 2 mm contact margin, MJX's contact rows and XLA's camera."""
+    return cls(substeps=5, timestep=0.02, contact_margin=0.002, constraint="mjx", camera="xla")
 
   def resolved_camera(self, backend: str) -> str:
     """The camera that runs on ``backend`` (jax.default_backend()): "auto" is "fused" where

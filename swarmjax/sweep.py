@@ -21,7 +21,7 @@ import pandas as pd
 
 from swarmjax import config as cfg
 from swarmjax.batch import compiled_batch, outcome_frame, validate_batch
-from swarmjax.config import Params
+from swarmjax.config import Params, Physics
 from swarmjax.design import SetupSpec, SweepConfig
 from swarmjax.knobs import knobs
 from swarmjax.storage import check_out_dir, clear_sweep, git_commit, metadata, read_metadata, \
@@ -30,19 +30,23 @@ from swarmjax.summary import summarize
 
 
 
-def auto_chunk(n_robots: int, params: Params, n_devices: int) -> int:
-  """Trials per chunk: what fits half the device memory, capped for latency and the CPU."""
+def auto_chunk(n_robots: int, params: Params, physics: Physics, n_devices: int) -> int:
+  """Trials per compiled batch: what fits half the device memory, capped for latency and the
+  CPU. A batch holds whole chunks of the setups of one scene (``_batches``)."""
   device = jax.devices()[0]
   try:
     memory = device.memory_stats()["bytes_limit"]
   except (AttributeError, KeyError, TypeError):
     memory = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
   n_obj = n_robots + 2
-  per_trial = 8 * n_robots * params.camera_bins * n_obj * 4 + 256 * 1024  # bytes, generous
-  # On a GPU, 10,000 trials (a whole setup of the full design in one chunk): the rate grows with
-  # the batch up to 8,192 and no further (README, batch table), and with two chunks of 5,000 the
-  # grid ran at 180 trials/s against 192.6 at 8,192 (benchmarks/NOTES.md, b9578e3).
-  cap = 10_000 if device.platform == "gpu" else 128
+  per_trial = 256 * 1024  # bytes, generous
+  if physics.resolved_camera(device.platform) == "xla":  # its (rays x objects) grids
+    per_trial += 8 * n_robots * params.camera_bins * n_obj * 4
+  # On a GPU, 32,768: the rate grows with the batch up to there and no further (H100, 10 robots:
+  # 1,002 / 1,204 / 1,271 trials/s at 8,192 / 16,384 / 32,768, and 1,491 against 1,492 at 65,536
+  # with 4 substeps; benchmarks/NOTES.md, "The batch, again"), so the 3 x 10,000 trials of a
+  # scene's three strategies in the full design run as one batch.
+  cap = 32_768 if device.platform == "gpu" else 128
   fit = int(0.5 * memory / per_trial)
   per_device = max(1, min(cap, fit))
   return per_device * n_devices
@@ -174,12 +178,16 @@ def _run_locked(config, out_dir, chunk, progress, report, time_limit, deadline, 
            f"{cfg.count(config.steps, 'step')}, "
            f"{who}on {len(devices)} {devices[0].platform} device(s) -> {out_dir}")
   timings = {}
-  for spec in specs:
-    if _merge_if_complete(spec, config, out_dir):
-      bar.skip(len(trials) if share else 0)
-      continue
-    timings[spec.setup_id] = _run_setup(spec, config, trials, out_dir, chunk, devices, shard,
-                                        replicate, bar, process, n_processes, deadline)
+  for group in _scene_groups(specs):
+    pending = []
+    for spec in group:
+      if _merge_if_complete(spec, config, out_dir):
+        bar.skip(len(trials) if share else 0)
+      else:
+        pending.append(spec)
+    if pending:
+      timings.update(_run_scene(pending, config, trials, out_dir, chunk, devices, shard,
+                                replicate, bar, process, n_processes, deadline))
     if deadline.interrupted:
       bar.note(f"interrupted: {bar.done}/{bar.total} trials are kept in {out_dir}; run the same "
                "command again to carry on")
@@ -292,67 +300,112 @@ def _chunk_paths(chunk_dir: str, n_trials: int, size: int) -> list:
   return [os.path.join(chunk_dir, f"{k:05d}.parquet") for k in range(math.ceil(n_trials / size))]
 
 
-def _run_setup(spec, config, trials, out_dir, chunk, devices, shard, replicate, bar, process,
-               n_processes, deadline):
-  setup = spec.setup()
+def _scene_groups(specs) -> list:
+  """The setups of one scene (its strategies, which reach the program as data) together, each
+  group in the order of its first setup."""
+  groups = {}
+  for spec in specs:
+    groups.setdefault(spec.setup().scene(), []).append(spec)
+  return list(groups.values())
+
+
+def _batches(plans, cap: int) -> list:
+  """Lists of (spec, size, path, k): the chunks still to run of a scene's setups, packed into
+  batches of at most ``cap`` trials (a chunk bigger than ``cap`` runs alone). Batch r holds the
+  r-th chunk to run of each setup, so a sweep stopped between batches resumes with the same
+  batches. ``plans``: (spec, chunk size, chunk paths, chunk indices to run) a setup."""
+  batches = []
+  for r in range(max((len(todo) for *_, todo in plans), default=0)):
+    batch, total = [], 0
+    for spec, size, paths, todo in plans:
+      if r >= len(todo):
+        continue
+      if batch and total + size > cap:
+        batches.append(batch)
+        batch, total = [], 0
+      batch.append((spec, size, paths[todo[r]], todo[r]))
+      total += size
+    batches.append(batch)
+  return batches
+
+
+def _run_scene(specs, config, trials, out_dir, chunk, devices, shard, replicate, bar, process,
+               n_processes, deadline) -> dict:
+  """Runs the chunks of ``specs`` (setups of one scene) that this process owns and lacks, in
+  batches of whole chunks (``_batches``), and merges each setup whose chunks are all written.
+  Returns timings per setup, a batch's compile and run time shared by its trials."""
+  setup = specs[0].setup()
   n_dev = len(devices)
-  chunk_dir = os.path.join(out_dir, ".chunks", spec.setup_id)
-  os.makedirs(chunk_dir, exist_ok=True)
-  size = _chunk_plan(chunk_dir, even_chunks(
-      len(trials), chunk or auto_chunk(setup.n_robots, config.params, n_dev), n_dev))
-  if size % n_dev:
-    raise ValueError(f"{spec.setup_id} was started with chunks of {size} trials, which {n_dev} "
-                     "devices cannot share evenly; resume it on a device count that divides it")
-  paths = _chunk_paths(chunk_dir, len(trials), size)
-  mine = [k for k in range(len(paths)) if k % n_processes == process]
-  todo = [k for k in mine if not os.path.exists(paths[k])]
-  if n_processes == 1:
-    bar.skip(sum(min(size, len(trials) - k * size) for k in mine if k not in todo))
-  else:
-    bar.total += sum(min(size, len(trials) - k * size) for k in todo)
-  timing = {"chunk": size, "compile_s": 0.0, "run_s": 0.0}
-  if todo:
+  cap = chunk or auto_chunk(setup.n_robots, config.params, config.physics, n_dev)
+  plans, timings = [], {}
+  for spec in specs:
+    chunk_dir = os.path.join(out_dir, ".chunks", spec.setup_id)
+    os.makedirs(chunk_dir, exist_ok=True)
+    size = _chunk_plan(chunk_dir, even_chunks(len(trials), cap, n_dev))
+    if size % n_dev:
+      raise ValueError(f"{spec.setup_id} was started with chunks of {size} trials, which {n_dev} "
+                       "devices cannot share evenly; resume it on a device count that divides it")
+    paths = _chunk_paths(chunk_dir, len(trials), size)
+    mine = [k for k in range(len(paths)) if k % n_processes == process]
+    todo = [k for k in mine if not os.path.exists(paths[k])]
+    if n_processes == 1:
+      bar.skip(sum(min(size, len(trials) - k * size) for k in mine if k not in todo))
+    else:
+      bar.total += sum(min(size, len(trials) - k * size) for k in todo)
+    plans.append((spec, size, paths, todo))
+    timings[spec.setup_id] = {"chunk": size, "compile_s": 0.0, "run_s": 0.0}
+  batches = _batches(plans, cap)
+  if batches:
     commit = git_commit()
     mjx_model, fn = compiled_batch(setup, config.params, config.physics, int(config.steps))
     mjx_model = jax.device_put(mjx_model, replicate)
-    compiled = None
-    for k in todo:
-      if not deadline.allows(needs_compile=compiled is None):
-        return timing
-      rows = trials.iloc[k * size:(k + 1) * size]
-      pad = size - len(rows)
-      padded = pd.concat([rows, rows.iloc[[-1] * pad]]) if pad else rows
-      seeds, p_ec, p_ce = validate_batch(setup, config.params, padded["seed"].to_numpy(),
-                                         padded["p_expl_chain"].to_numpy(),
-                                         padded["p_chain_expl"].to_numpy(), config.steps)
-      args = [jax.device_put(x, shard) for x in
-              (seeds, knobs(spec.strategy, config.model, p_ec, p_ce))]
-      if compiled is None:
-        key = (setup.scene(), config.params, config.physics, int(config.steps), size,
-               tuple(devices))
-        compiled = _EXECUTABLES.get(key)
-        if compiled is None:
-          t0 = time.perf_counter()
-          compiled = _EXECUTABLES[key] = fn.lower(mjx_model, *args).compile()
-          timing["compile_s"] = deadline.last_compile = time.perf_counter() - t0
-          bar.compiled(timing["compile_s"])
-          bar.note(f"compiled {spec.setup_id} in {timing['compile_s']:.1f} s "
-                   f"(chunks of {size} trials)")
-        else:
-          bar.compiled(None)
-          bar.note(f"{spec.setup_id} runs the program compiled for its scene already")
+  for batch in batches:
+    total = sum(size for _, size, _, _ in batch)
+    key = (setup.scene(), config.params, config.physics, int(config.steps), total,
+           tuple(devices))
+    compiled = _EXECUTABLES.get(key)
+    if not deadline.allows(needs_compile=compiled is None):
+      return timings
+    rows = [trials.iloc[k * size:(k + 1) * size] for _, size, _, k in batch]
+    padded = pd.concat([r if len(r) == size else pd.concat([r, r.iloc[[-1] * (size - len(r))]])
+                        for r, (_, size, _, _) in zip(rows, batch)])
+    strategies = np.repeat([spec.strategy for spec, *_ in batch], [size for _, size, *_ in batch])
+    seeds, p_ec, p_ce = validate_batch(setup, config.params, padded["seed"].to_numpy(),
+                                       padded["p_expl_chain"].to_numpy(),
+                                       padded["p_chain_expl"].to_numpy(), config.steps)
+    args = [jax.device_put(x, shard) for x in
+            (seeds, knobs(strategies, config.model, p_ec, p_ce))]
+    names = " + ".join(spec.setup_id for spec, *_ in batch)
+    compile_s = 0.0
+    if compiled is None:
       t0 = time.perf_counter()
-      outcome, _ = compiled(mjx_model, *args)
-      outcome = jax.tree_util.tree_map(lambda x: np.asarray(x)[:len(rows)], outcome)
-      seconds = deadline.last_run = time.perf_counter() - t0
-      timing["run_s"] += seconds
-      frame = _frame(spec, config, rows, outcome)
-      write_parquet(frame, paths[k], metadata(
-          config, setup_id=spec.setup_id, chunk=k, compile_s=timing["compile_s"], run_s=seconds,
-          devices=[f"{n_dev} x {devices[0].device_kind}"], commits=[commit]))
-      bar.update(spec.setup_id, len(rows), seconds)
-  _merge_if_complete(spec, config, out_dir)
-  return timing
+      compiled = _EXECUTABLES[key] = fn.lower(mjx_model, *args).compile()
+      compile_s = deadline.last_compile = time.perf_counter() - t0
+      bar.compiled(compile_s)
+      bar.note(f"compiled {names} in {compile_s:.1f} s (batches of {total} trials)")
+    else:
+      bar.compiled(None)
+      bar.note(f"{names} run(s) the program compiled for its scene already")
+    t0 = time.perf_counter()
+    outcome, _ = compiled(mjx_model, *args)
+    outcome = jax.tree_util.tree_map(np.asarray, outcome)
+    seconds = deadline.last_run = time.perf_counter() - t0
+    start = 0
+    for (spec, size, path, k), part in zip(batch, rows):
+      share = size / total
+      mine = jax.tree_util.tree_map(lambda x: x[start:start + len(part)], outcome)
+      start += size
+      timing = timings[spec.setup_id]
+      timing["compile_s"] += compile_s * share
+      timing["run_s"] += seconds * share
+      write_parquet(_frame(spec, config, part, mine), path, metadata(
+          config, setup_id=spec.setup_id, chunk=k, compile_s=compile_s * share,
+          run_s=seconds * share, devices=[f"{n_dev} x {devices[0].device_kind}"],
+          commits=[commit]))
+      bar.update(spec.setup_id, len(part), seconds * share)
+  for spec in specs:
+    _merge_if_complete(spec, config, out_dir)
+  return timings
 
 
 # Compiled programs of this process by scene, parameters, horizon, chunk size and devices: the

@@ -1,5 +1,6 @@
 """`swarmjax check`: the committed smoke results pass; each kind of damage to a copy is caught."""
 
+import dataclasses
 import json
 import os
 import re
@@ -149,18 +150,19 @@ def test_the_calibrated_models_partial_grid_is_sound_but_for_two_trials_past_the
   assert found.problems == ["goal_search-aligning-d180: 2 value(s) of max_penetration_m "
                             "outside [0.0, 0.005]"]
   assert stored_config(NO_MARGIN) == SweepConfig(
-      physics=Physics(contact_margin=0.0, constraint="mjx", camera="xla")).to_json()
+      physics=dataclasses.replace(Physics.v2(), contact_margin=0.0)).to_json()
 
 
 def test_the_calibrated_models_grid_is_sound():
   """results/sweep: the full design with the calibrated defaults and the contact margin (issue
   19), resumed across device calls: every setup, each trial once, no NaN, every overlap inside
-  the bound, at the defaults of its commits (the camera and the contact rows have been "auto"
-  and "planar" since: issue 16's equivalence rule held for both), with its summary and report."""
+  the bound, at the defaults of its commits (``Physics.v2``: the camera, the contact rows, the
+  substeps and the margin have changed since, each after issue 16's equivalence rule held),
+  with its summary and report."""
   found = check_sweep(CALIBRATED)
   assert found.ok, found.problems
   assert (found.n_setups, found.n_trials, found.n_missing, found.n_nan) == (24, 240_000, 0, 0)
-  then = SweepConfig(physics=Physics(constraint="mjx", camera="xla"))
+  then = SweepConfig(physics=Physics.v2())
   assert stored_config(CALIBRATED) == then.to_json()
 
 
@@ -170,7 +172,7 @@ def test_the_readmes_command_for_the_first_grids_config_gives_it():
        "--param", "v_max=0.075", "--param", "camera_colour_noise=0.01", "--param",
        "g_mp_last=0.7", "--physics", "mass_matrix=recomputed", "--physics", "transmission=mjx",
        "--physics", "solver_iterations=1", "--physics", "contact_margin=0", "--physics",
-       "constraint=mjx", "--physics", "camera=xla"])
+       "constraint=mjx", "--physics", "camera=xla", "--physics", "substeps=5"])
   assert cli.sweep_config(args).to_json() == stored_config(FULL_GRID_V1)
 
 

@@ -14,9 +14,14 @@ from swarmjax.trial import decision_draws
 # a few tenths of a millimetre (0.55 mm seen over these scenes), which free motion carries along.
 # 2 mm leaves room for that and is still far below anything the controller resolves. States can
 # part later, once such an offset tips a visibility or distance threshold (one of these twelve
-# trials parts at step 263), so states are compared over the first 250 steps.
+# trials parts at step 263), so states are compared over the first 250 steps. Positions part
+# first: at 4 substeps of 25 ms static's second trial keeps its states to step 250, but at step
+# 238 one robot's wheels differ by 0.34 (an object at the edge of its view, seen by one
+# implementation only; 0.1 mm apart before), and the positions drift 2.3-6.6 mm apart over the
+# last 12 steps; so positions are compared over the first 230.
 POSITION_TOLERANCE = 0.002
 AGREE_STEPS = 250
+POSITION_STEPS = 230
 
 
 def jax_leds(trace, b, t):
@@ -40,8 +45,9 @@ def test_reference_agrees_with_jax_step_by_step(strategy):
       states, leds = ref.states()
       np.testing.assert_array_equal(states, trace.ctrl.state[b, t], err_msg=f"trial {b} step {t}")
       np.testing.assert_array_equal(leds, jax_leds(trace, b, t), err_msg=f"trial {b} step {t}")
-      xy = ref.data.qpos.reshape(n, 3)[:, :2]
-      assert np.abs(xy - trace.pose[b, t, :, :2]).max() < POSITION_TOLERANCE, (b, t)
+      if t <= POSITION_STEPS:
+        xy = ref.data.qpos.reshape(n, 3)[:, :2]
+        assert np.abs(xy - trace.pose[b, t, :, :2]).max() < POSITION_TOLERANCE, (b, t)
     states = trace.ctrl.state[b]
     changes += int((states[1:AGREE_STEPS + 1] != states[:AGREE_STEPS]).sum())
   assert changes > 20  # the comparison covered real controller activity

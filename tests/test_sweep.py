@@ -335,15 +335,36 @@ def test_a_second_sweep_on_a_locked_folder_is_refused_and_a_stale_lock_is_taken_
   assert (out / "chain_formation-static-n2.parquet").exists() and not lock.exists()
 
 
-def test_the_strategies_of_one_scene_share_one_compiled_program(tmp_path, capsys):
+def test_the_strategies_of_one_scene_run_as_one_batch_and_give_the_same_tables(tmp_path,
+                                                                               capsys):
+  # The default batch holds both setups' chunks (one program, one call); --chunk 12 runs one
+  # setup a batch, the second on the program compiled for the first. Same trials either way.
   config = SweepConfig(experiments=("chain_formation",), strategies=("static", "aligning"),
-                       robots=(2,), grid=(1.0,), seeds=(0, 1), steps=5)
-  run_sweep(config, str(tmp_path / "shared"), report=False)
-  err = capsys.readouterr().err
-  assert "aligning-n2 runs the program compiled for its scene already" in err
-  meta = {s: read_metadata(str(tmp_path / "shared" / f"chain_formation-{s}-n2.parquet"))
-          for s in ("static", "aligning")}
-  assert meta["static"]["compile_s"] > 0 and meta["aligning"]["compile_s"] == 0
+                       robots=(2,), grid=(0.1, 1.0), seeds=(0, 1, 2), steps=5)
+  names = ("chain_formation-static-n2", "chain_formation-aligning-n2")
+  run_sweep(config, str(tmp_path / "together"), report=False)
+  together = capsys.readouterr().err
+  assert f"compiled {names[0]} + {names[1]} in" in together and "(batches of 24 trials)" in together
+  run_sweep(config, str(tmp_path / "apart"), chunk=12, report=False)
+  apart = capsys.readouterr().err
+  assert f"{names[1]} run(s) the program compiled for its scene already" in apart
+  for name in names:
+    one = pd.read_parquet(str(tmp_path / "together" / f"{name}.parquet"))
+    pd.testing.assert_frame_equal(one, pd.read_parquet(str(tmp_path / "apart" / f"{name}.parquet")))
+  meta = {s: read_metadata(str(tmp_path / "together" / f"{s}.parquet")) for s in names}
+  assert meta[names[0]]["compile_s"] == meta[names[1]]["compile_s"] > 0  # half the compile each
+
+
+def test_batches_hold_whole_chunks_of_a_scene_up_to_the_cap():
+  plans = [("a", 10, list("ABCD"), [0, 1, 2, 3]), ("b", 10, list("EFGH"), [1, 3]),
+           ("c", 10, list("IJKL"), [0, 1, 2, 3])]
+  batches = sweep._batches(plans, cap=25)
+  assert [[(s, k) for s, _, _, k in b] for b in batches] == [
+      [("a", 0), ("b", 1)], [("c", 0)], [("a", 1), ("b", 3)], [("c", 1)], [("a", 2), ("c", 2)],
+      [("a", 3), ("c", 3)]]
+  assert batches[0][1][2] == "F"  # the path of b's chunk 1
+  assert len(sweep._batches(plans, cap=5)) == 10  # a chunk past the cap runs alone
+  assert sweep._batches([("a", 10, ["A"], [])], cap=25) == []
 
 
 def test_the_eta_counts_the_compiles_still_to_come():

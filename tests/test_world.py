@@ -80,18 +80,19 @@ def test_a_pileup_holds_the_bound_under_the_default_physics_and_the_first_grids(
 
 
 def test_a_head_on_meeting_at_full_speed_stays_within_the_bound_at_every_phase():
-  # Two robots drive into each other at the default v_max: 6 mm closer every 20 ms substep, so
+  # Two robots drive into each other at the default v_max: 7.5 mm closer every 25 ms substep, so
   # how deep they meet depends on the gap at their last substep apart; twelve start offsets
-  # cover one substep's travel. Without a contact margin the worst phase passes the bound
-  # (5.9 mm measured); the default margin of 2 mm starts the push in time (3.9 mm).
-  offsets = np.linspace(0, 0.006, 12, endpoint=False)
+  # cover one substep's travel. Without a contact margin the worst phase passes the bound; the
+  # default margin of 3 mm starts the push in time (4.35 mm measured; 2 mm gave 4.98 mm, and
+  # at the 5 substeps of 20 ms before, 2 mm gave 3.66 mm: benchmarks/NOTES.md).
+  offsets = np.linspace(0, 0.0075, 12, endpoint=False)
   poses = [[[0.8 - o, 0.8, 0.0], [1.2, 0.8, np.pi]] for o in offsets]
   deepest = {margin: min(drive(pose, np.ones((2, 2)), 25,
                                dataclasses.replace(PH, contact_margin=margin))[1].min()
                          for pose in poses)
              for margin in (0.0, PH.contact_margin)}
   assert deepest[0.0] < -MAX_OVERLAP_M
-  assert -0.8 * MAX_OVERLAP_M < deepest[PH.contact_margin] < 0
+  assert -MAX_OVERLAP_M < deepest[PH.contact_margin] < 0
 
 
 def test_keeping_the_deepest_contacts_changes_nothing_while_they_cover_every_touch():
@@ -101,7 +102,7 @@ def test_keeping_the_deepest_contacts_changes_nothing_while_they_cover_every_tou
   every, gaps_every = drive(pose, np.ones((3, 2)), 60)
   two, gaps_two = drive(pose, np.ones((3, 2)), 60, Physics(max_contacts=2))
   one, _ = drive(pose, np.ones((3, 2)), 60, Physics(max_contacts=1))
-  assert gaps_every.min() < 0
+  assert gaps_every.min() < PH.contact_margin  # contacts acted (from a gap of the margin on)
   np.testing.assert_allclose(np.asarray(two.qpos), np.asarray(every.qpos), atol=1e-5)
   np.testing.assert_allclose(gaps_two, gaps_every, atol=1e-5)
   assert np.abs(np.asarray(one.qpos) - np.asarray(every.qpos)).max() > 1e-3
