@@ -94,14 +94,15 @@ def test_trial_alone_equals_trial_in_batch():
   """Alone (a batch of one: another compiled shape, so XLA may vectorise the float32 arithmetic
   differently) the trial takes every decision of its batched twin, and its positions agree to
   rounding for the first 4 s; after that the rounding grows, as any difference does in this
-  scene (a joiner circling a member, a ray falling into the next 1-degree bin): 2.1 mm seen
-  after 600 steps. Within one batch shape, companions change no bit (above)."""
+  scene (a joiner circling a member, a ray falling into the next 1-degree bin): 7.6 mm seen
+  after 553 steps at 4 substeps of 25 ms, 2.1 mm after 600 at 5 of 20 ms. Within one batch
+  shape, companions change no bit (above)."""
   outcome, trace = noise_free_run("moving")
   alone, trace1 = sj.run_batch(sj.Setup(5, "moving"), [0], 1.0, 0.01, 600,
                                params=sj.Params().noise_free(), record=True)
   np.testing.assert_array_equal(trace1.ctrl.state[0], trace.ctrl.state[0])
   np.testing.assert_allclose(trace1.pose[0, :40], trace.pose[0, :40], atol=1e-5)
-  np.testing.assert_allclose(trace1.pose[0], trace.pose[0], atol=0.005)
+  np.testing.assert_allclose(trace1.pose[0], trace.pose[0], atol=0.01)
 
 
 # Emergent behaviour: 8 seeds at P_expl->chain = 0.01, P_chain->expl = 0.001, 3,000 steps.
