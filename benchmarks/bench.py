@@ -112,6 +112,9 @@ def main(argv=None):
   parser.add_argument("--camera", default=sj.Physics().camera, choices=config.CAMERAS,
                       help="Physics.camera (XLA's two passes, the fused Pallas kernel, or auto: "
                            "fused on a GPU)")
+  parser.add_argument("--camera-threads", type=int, default=sj.Physics().camera_threads,
+                      choices=config.CAMERA_THREADS, help="Physics.camera_threads (the fused "
+                      "camera's threads a program)")
   parser.add_argument("--r-init", type=float, default=sj.Params().r_init,
                       help="placement radius (larger swarms need more room)")
   parser.add_argument("--out", default=os.path.join(os.path.dirname(__file__), "..", "results",
@@ -123,7 +126,7 @@ def main(argv=None):
                        max_contacts=args.max_contacts, impl=args.impl,
                        contact_margin=args.contact_margin, mass_matrix=args.mass_matrix,
                        transmission=args.transmission, constraint=args.constraint,
-                       camera=args.camera)
+                       camera=args.camera, camera_threads=args.camera_threads)
   label = None if args.prey_cm <= 0 else (int(args.prey_cm) if args.prey_cm.is_integer()
                                           else args.prey_cm)
   os.makedirs(args.out, exist_ok=True)
@@ -141,7 +144,9 @@ def main(argv=None):
               + {"recomputed": "", "constant": "-constM", "diagonal": "-diagM"}[args.mass_matrix]
               + ("-planarT" if args.transmission == "planar" else "")
               + ("-planarC" if args.constraint == "planar" else "")
-              + ("-fusedCam" if result["physics"]["camera_run"] == "fused" else "") + ".json")
+              + ("-fusedCam" if result["physics"]["camera_run"] == "fused" else "")
+              + ("" if args.camera_threads == sj.Physics().camera_threads
+                 else f"-cam{args.camera_threads}t") + ".json")
       with open(os.path.join(args.out, name), "w") as f:
         json.dump(result, f, indent=1)
       rows.append(result)

@@ -220,6 +220,8 @@ MASS_MATRICES = ("recomputed", "constant", "diagonal")
 TRANSMISSIONS = ("mjx", "planar")
 CONSTRAINTS = ("mjx", "planar")
 CAMERAS = ("auto", "xla", "fused")
+# Threads a program of the fused camera may take (Triton's warps of 32).
+CAMERA_THREADS = (32, 64, 128, 256)
 # The JAX backend where the fused camera compiles (through Pallas' Triton lowering); on any other
 # it runs interpreted. "auto" picks it there (Physics.resolved_camera).
 FUSED_CAMERA_BACKEND = "gpu"
@@ -325,6 +327,12 @@ class Physics:
   # default since the fused kernel passed the equivalence rule (2026-12-21, H100): "fused" on a
   # GPU, "xla" on any other backend (``resolved_camera``); a manifest records the device.
   camera: str = "auto"
+  # Threads a program of the fused camera (one robot's rays; 32 a warp): an implementation
+  # choice with the same outputs. 128 is what the kernel was adopted with; alone on an H100 at the
+  # crowded first step 32 threads ran it 1.42x faster, with XLA's distances bit for bit
+  # (benchmarks/NOTES.md, "The committed defaults on issue 16's card"): the next lever, not
+  # yet run on the whole step. Interpreted (off the GPU) it changes nothing.
+  camera_threads: int = 128
 
   def __post_init__(self):
     require(self.impl in MJX_IMPLS, f"impl must be one of {MJX_IMPLS}, got {self.impl!r}")
@@ -345,6 +353,8 @@ class Physics:
     require(self.constraint in CONSTRAINTS,
             f"constraint must be one of {CONSTRAINTS}, got {self.constraint!r}")
     require(self.camera in CAMERAS, f"camera must be one of {CAMERAS}, got {self.camera!r}")
+    require(self.camera_threads in CAMERA_THREADS,
+            f"camera_threads must be one of {CAMERA_THREADS}, got {self.camera_threads!r}")
     require(self.constraint == "mjx" or self.mass_matrix != "recomputed",
             f"mass_matrix='recomputed' runs MJX's own step, constraint rows included: it needs "
             f"constraint='mjx', got {self.constraint!r}")

@@ -149,7 +149,7 @@ def camera(index, pose, scene: Scene, params: Params, cull: bool = True, num_war
 def gpu_lowering_text(n_robots: int, params: Params, **options) -> str:
   """StableHLO of the kernel lowered for CUDA (Pallas' Triton lowering runs on any host), vmapped
   over robots and a batch of 2 trials: the check, without a GPU, that Triton takes every op.
-  options: `camera`'s own (cull, observer_frame)."""
+  options: `camera`'s own (cull, observer_frame, num_warps)."""
   from jax import export  # noqa: PLC0415  (only this check needs it)
 
   n_obj = n_robots + 2

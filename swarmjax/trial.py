@@ -8,6 +8,7 @@ once per robot, and each robot's key is split into camera, proximity and decisio
 """
 
 import dataclasses
+import functools
 from typing import NamedTuple, Optional
 
 import jax
@@ -24,8 +25,11 @@ from swarmjax.knobs import Knobs
 from swarmjax.perception import Objects, Scene, add_camera_noise, add_proximity_noise, \
   camera, proximity
 
-# Physics.camera -> the camera of one robot (index, pose, scene, params) -> Objects.
-CAMERA_FUNCTIONS = {"xla": camera, "fused": fused_camera.camera}
+# Physics.camera -> (physics -> the camera of one robot: (index, pose, scene, params) -> Objects).
+CAMERA_FUNCTIONS = {
+    "xla": lambda physics: camera,
+    "fused": lambda physics: functools.partial(fused_camera.camera,
+                                               num_warps=physics.camera_threads // 32)}
 PLACEMENT_CANDIDATES = 64  # rejection-sampling candidates per robot
 PLACEMENT_MARGIN = 1e-3  # m of free space around each placed robot
 
@@ -139,7 +143,7 @@ def make_scene(pose, ctrl: Controller, w: World) -> Scene:
 
 def observe(pose, scene: Scene, w: World) -> Objects:
   """Noise-free camera of every robot: Objects with arrays (n, n_obj)."""
-  fn = CAMERA_FUNCTIONS[w.physics.resolved_camera(jax.default_backend())]
+  fn = CAMERA_FUNCTIONS[w.physics.resolved_camera(jax.default_backend())](w.physics)
   return jax.vmap(fn, in_axes=(0, 0, None, None))(
       jnp.arange(w.n_robots), pose, scene, w.params)
 

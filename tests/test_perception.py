@@ -182,6 +182,17 @@ def test_fused_camera_lowers_through_triton_for_the_gpu():
   assert text.count("__gpu$xla.gpu.triton") == 1
 
 
+def test_physics_camera_threads_reach_the_fused_kernel():
+  # Physics.camera_threads is Triton's warps a program times 32, the same outputs at any count
+  # (interpreted here it changes nothing); the GPU lowering carries it.
+  from swarmjax.trial import CAMERA_FUNCTIONS
+  assert CAMERA_FUNCTIONS["fused"](Physics(camera_threads=32)).keywords == {"num_warps": 1}
+  assert "num_warps = 1 : i32" in fused_camera.gpu_lowering_text(4, P, num_warps=1)
+  assert Physics().camera_threads == 128
+  with pytest.raises(ValueError, match="camera_threads must be one of"):
+    Physics(camera_threads=48)
+
+
 def test_physics_camera_chooses_observe_s_camera():
   setup = Setup(4, "static")
   pose = jnp.array([[0.3, 0.0, 0.1], [0.6, 0.1, 2.0], [0.2, 0.4, -1.0], [-0.3, -0.2, 0.5]])

@@ -353,6 +353,13 @@ def test_the_strategies_of_one_scene_run_as_one_batch_and_give_the_same_tables(t
     pd.testing.assert_frame_equal(one, pd.read_parquet(str(tmp_path / "apart" / f"{name}.parquet")))
   meta = {s: read_metadata(str(tmp_path / "together" / f"{s}.parquet")) for s in names}
   assert meta[names[0]]["compile_s"] == meta[names[1]]["compile_s"] > 0  # half the compile each
+  # Resumed with one setup done, the other runs alone and gives the same table.
+  lost = tmp_path / "together" / f"{names[1]}.parquet"
+  before = pd.read_parquet(str(lost))
+  os.remove(lost)
+  run_sweep(config, str(tmp_path / "together"), report=False)
+  assert f"{names[1]} run(s) the program compiled" in capsys.readouterr().err
+  pd.testing.assert_frame_equal(pd.read_parquet(str(lost)), before)
 
 
 def test_batches_hold_whole_chunks_of_a_scene_up_to_the_cap():
