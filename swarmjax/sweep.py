@@ -311,9 +311,10 @@ def _scene_groups(specs) -> list:
 
 def _batches(plans, cap: int) -> list:
   """Lists of (spec, size, path, k): the chunks still to run of a scene's setups, packed into
-  batches of at most ``cap`` trials (a chunk bigger than ``cap`` runs alone). Batch r holds the
-  r-th chunk to run of each setup, so a sweep stopped between batches resumes with the same
-  batches. ``plans``: (spec, chunk size, chunk paths, chunk indices to run) a setup."""
+  batches of at most ``cap`` trials (a chunk bigger than ``cap`` runs alone): round r takes the
+  r-th chunk still to run of each setup. Which chunks share a batch changes no trial
+  (tests/test_sweep.py), so a resumed sweep may pack what is left otherwise. ``plans``: (spec,
+  chunk size, chunk paths, chunk indices to run) a setup."""
   batches = []
   for r in range(max((len(todo) for *_, todo in plans), default=0)):
     batch, total = [], 0
@@ -354,7 +355,7 @@ def _run_scene(specs, config, trials, out_dir, chunk, devices, shard, replicate,
       bar.total += sum(min(size, len(trials) - k * size) for k in todo)
     plans.append((spec, size, paths, todo))
     timings[spec.setup_id] = {"chunk": size, "compile_s": 0.0, "run_s": 0.0}
-  batches = _batches(plans, cap)
+  batches, started = _batches(plans, cap), set()
   if batches:
     commit = git_commit()
     mjx_model, fn = compiled_batch(setup, config.params, config.physics, int(config.steps))
@@ -375,17 +376,21 @@ def _run_scene(specs, config, trials, out_dir, chunk, devices, shard, replicate,
                                        padded["p_chain_expl"].to_numpy(), config.steps)
     args = [jax.device_put(x, shard) for x in
             (seeds, knobs(strategies, config.model, p_ec, p_ce))]
-    names = " + ".join(spec.setup_id for spec, *_ in batch)
+    first = [spec.setup_id for spec, *_ in batch if spec.setup_id not in started]
+    started.update(first)
     compile_s = 0.0
     if compiled is None:
       t0 = time.perf_counter()
       compiled = _EXECUTABLES[key] = fn.lower(mjx_model, *args).compile()
       compile_s = deadline.last_compile = time.perf_counter() - t0
       bar.compiled(compile_s)
-      bar.note(f"compiled {names} in {compile_s:.1f} s (batches of {total} trials)")
+      bar.note(f"compiled {' + '.join(spec.setup_id for spec, *_ in batch)} in {compile_s:.1f} s "
+               f"(batches of {total} trials)")
     else:
-      bar.compiled(None)
-      bar.note(f"{names} run(s) the program compiled for its scene already")
+      if batch is batches[0]:
+        bar.compiled(None)
+      if first:
+        bar.note(f"{' + '.join(first)} run(s) the program compiled for its scene already")
     t0 = time.perf_counter()
     outcome, _ = compiled(mjx_model, *args)
     outcome = jax.tree_util.tree_map(np.asarray, outcome)
@@ -408,7 +413,7 @@ def _run_scene(specs, config, trials, out_dir, chunk, devices, shard, replicate,
   return timings
 
 
-# Compiled programs of this process by scene, parameters, horizon, chunk size and devices: the
+# Compiled programs of this process by scene, parameters, horizon, batch size and devices: the
 # setups of one scene (its strategies) share one, since the strategy comes in as data.
 _EXECUTABLES = {}
 
