@@ -25,42 +25,31 @@ from swarmjax.cli import parse_overrides  # noqa: E402
 from swarmjax.config import Params, Physics, Setup  # noqa: E402
 
 T_CONTROL = Params().t_control
-SUBSTEPS = {s: dict(substeps=s, timestep=T_CONTROL / s) for s in (3, 4, 6, 7)}
-# (label, physics): each a record; add one to measure another setting. Iterations and margin are
-# named in every label: the defaults moved from one iteration and no margin to two and 2 mm
-# (2026-12-20).
-ONE, BARE = dict(solver_iterations=1), dict(contact_margin=0.0)
-SETTINGS = (
-    ("5 substeps, 2 iterations, margin 2 mm (default)", Physics()),
-    ("5 substeps, 3 iterations, margin 2 mm", Physics(solver_iterations=3)),
-    ("5 substeps, 4+4 iterations, margin 2 mm", Physics(solver_iterations=4, ls_iterations=4)),
-    ("5 substeps, 1 iteration, margin 2 mm", Physics(**ONE)),
-    ("5 substeps, 2 iterations, no margin", Physics(**BARE)),
-    ("5 substeps, 4+4 iterations, no margin",
-     Physics(**BARE, solver_iterations=4, ls_iterations=4)),
-    ("5 substeps, 1 iteration, no margin", Physics(**ONE, **BARE)),
-    ("6 substeps, 2 iterations, no margin", Physics(**SUBSTEPS[6], **BARE)),
-    ("6 substeps, 1 iteration, no margin", Physics(**SUBSTEPS[6], **ONE, **BARE)),
-    ("7 substeps, 1 iteration, no margin", Physics(**SUBSTEPS[7], **ONE, **BARE)),
-    ("4 substeps, 1 iteration, no margin", Physics(**SUBSTEPS[4], **ONE, **BARE)),
-    ("4 substeps, 4+4 iterations, no margin",
-     Physics(**SUBSTEPS[4], **BARE, solver_iterations=4, ls_iterations=4)),
-    ("4 substeps, 1 iteration, margin 2 mm", Physics(**SUBSTEPS[4], **ONE)),
-    ("4 substeps, 4+4 iterations, margin 2 mm",
-     Physics(**SUBSTEPS[4], solver_iterations=4, ls_iterations=4)),
-    ("4 substeps, 2 iterations, margin 3 mm", Physics(**SUBSTEPS[4], contact_margin=0.003)),
-    ("4 substeps, 2 iterations, margin 4 mm", Physics(**SUBSTEPS[4], contact_margin=0.004)),
-    ("4 substeps, 4+4 iterations, margin 4 mm",
-     Physics(**SUBSTEPS[4], contact_margin=0.004, solver_iterations=4, ls_iterations=4)),
-    ("3 substeps, 1 iteration, no margin", Physics(**SUBSTEPS[3], **ONE, **BARE)),
-    ("3 substeps, 2 iterations, no margin", Physics(**SUBSTEPS[3], **BARE)),
-    ("3 substeps, 1 iteration, margin 3 mm", Physics(**SUBSTEPS[3], **ONE, contact_margin=0.003)),
-    ("3 substeps, 1 iteration, margin 3 mm, 2 line-search steps",
-     Physics(**SUBSTEPS[3], **ONE, contact_margin=0.003, ls_iterations=2)),
-    ("3 substeps, 2 iterations, margin 3 mm", Physics(**SUBSTEPS[3], contact_margin=0.003)),
-    ("3 substeps, 4+4 iterations, margin 3 mm",
-     Physics(**SUBSTEPS[3], contact_margin=0.003, solver_iterations=4, ls_iterations=4)),
-)
+
+
+def setting(substeps: int, iterations: int, margin_mm: float, ls_iterations: int = 1) -> tuple:
+  """(label, physics): one setting, every field the scene turns on named, so that a moved
+  default changes no row (the defaults moved from 5 substeps, one iteration and no margin to 4,
+  two and 3 mm); "(default)" marks the row that is today's default."""
+  physics = Physics(substeps=substeps, timestep=T_CONTROL / substeps,
+                    solver_iterations=iterations, ls_iterations=ls_iterations,
+                    contact_margin=margin_mm / 1000)
+  solver = ("4+4 iterations" if (iterations, ls_iterations) == (4, 4)
+            else f"{iterations} iteration{'s' * (iterations > 1)}")
+  label = (f"{substeps} substeps, {solver}, "
+           + (f"margin {margin_mm:g} mm" if margin_mm else "no margin")
+           + (f", {ls_iterations} line-search steps" if ls_iterations not in (1, iterations)
+              else "")
+           + (" (default)" if physics == Physics() else ""))
+  return label, physics
+
+
+# Each a record: add one to measure another setting.
+SETTINGS = tuple(setting(*record) for record in (
+    (5, 2, 2), (5, 3, 2), (5, 4, 2, 4), (5, 1, 2), (5, 2, 0), (5, 4, 0, 4), (5, 1, 0),
+    (6, 2, 0), (6, 1, 0), (7, 1, 0),
+    (4, 1, 0), (4, 4, 0, 4), (4, 1, 2), (4, 4, 2, 4), (4, 2, 3), (4, 2, 4), (4, 4, 4, 4),
+    (3, 1, 0), (3, 2, 0), (3, 1, 3), (3, 1, 3, 2), (3, 2, 3), (3, 4, 3, 4)))
 
 
 def line_into_nest(n: int, params: Params, spacing: float = 0.01) -> np.ndarray:

@@ -65,13 +65,14 @@ def test_the_default_solver_iterations_are_converged_at_the_default_speed():
 
 def test_a_pileup_holds_the_bound_under_the_default_physics_and_the_first_grids():
   # Five robots in a line, 1 cm apart, drive at full speed into the nest: each contact is
-  # pushed by those behind it. The first grid's physics (one Newton iteration, no margin) at its
-  # 0.075 m/s, and the default physics (two iterations, 2 mm margin) at the default 0.15 m/s,
-  # keep the line within the bound. Other settings (3 and 4 substeps, one iteration at 0.15 m/s,
-  # which is not converged here) are measured by benchmarks/scene_pileup.py.
+  # pushed by those behind it. The first grid's physics (Physics.v1: MJX's own step, 5 substeps,
+  # one Newton iteration, no margin) at its 0.075 m/s, and the default physics (4 substeps, two
+  # iterations, 3 mm margin) at the default 0.15 m/s, keep the line within the bound. Other
+  # settings (3 substeps, one iteration at 0.15 m/s, which is not converged here) are measured
+  # by benchmarks/scene_pileup.py.
   y0 = P.r_nest + P.r_sbot + 0.02
   pose = [[0.0, y0 + i * (2 * P.r_sbot + 0.01), -np.pi / 2] for i in range(5)]
-  settings = {"v1": (np.full((5, 2), 0.5), Physics(solver_iterations=1, contact_margin=0.0)),
+  settings = {"v1": (np.full((5, 2), 0.5), Physics.v1()),
               "default": (np.ones((5, 2)), PH)}
   deepest = {name: drive(pose, wheels, 30, physics)[1].min()
              for name, (wheels, physics) in settings.items()}
