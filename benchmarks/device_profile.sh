@@ -13,8 +13,7 @@ export SWARMJAX_GIT_COMMIT=${1:-unknown}
 STEPS=${2:-3000}
 BATCHES=${3:-8192 16384 32768}
 mkdir -p "$OUT/bench"
-run() { local limit=$1; shift; echo "== $*" | tee -a "$OUT/profile.log"
-        timeout "$limit" "$@" 2>&1 | grep -v -i warp | tee -a "$OUT/profile.log"; }
+RUN_LOG=$OUT/profile.log  # run(): benchmarks/device_setup.sh
 run 180 python3 benchmarks/profile_step.py --batch 8192 --steps 50 --top 40 \
   --out "$OUT/bench/profile-default.json"
 run 90 python3 benchmarks/kernel_count.py --batch 1024 --out "$OUT/bench/kernels-default.json"

@@ -10,8 +10,6 @@
 source benchmarks/device_setup.sh || exit 1
 export SWARMJAX_GIT_COMMIT=${1:-unknown}
 mkdir -p "$OUT/bench" "$OUT/calibration"
-run() { local limit=$1; shift; echo "== $*" | tee -a "$OUT/run.log"
-        timeout "$limit" "$@" 2>&1 | grep -v -i warp | tee -a "$OUT/run.log"; }
 pack() { tar czf "$OUT/out.tgz" -C "$OUT" bench calibration; }
 run 150 python3 benchmarks/bench.py --out "$OUT/bench" --steps 10000 --batch 32768
 JAX_PLATFORMS=cpu run 45 python3 benchmarks/bench_reference.py --steps 1000 --out "$OUT/bench"

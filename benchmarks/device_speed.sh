@@ -20,8 +20,7 @@ MARGIN=${5:-0}
 DT=$(python3 -c "print(0.1 / $S)")
 LEVER="--physics substeps=$S --physics timestep=$DT --physics contact_margin=$MARGIN"
 mkdir -p "$OUT/bench"
-run() { local limit=$1; shift; echo "== $*" | tee -a "$OUT/speed.log"
-        timeout "$limit" "$@" 2>&1 | grep -v -i warp | tee -a "$OUT/speed.log"; }
+RUN_LOG=$OUT/speed.log  # run(): benchmarks/device_setup.sh
 B="python3 benchmarks/bench.py --out $OUT/bench --batch ${BATCH:-8192}"
 run 200 $B --steps "$STEPS"
 JAX_PLATFORMS=cpu run 45 python3 benchmarks/bench_reference.py --steps 1000 --out "$OUT/bench"
