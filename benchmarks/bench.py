@@ -1,6 +1,6 @@
 """Trials per second of swarmjax batches: compile time apart from steady-state run time.
 
-    python benchmarks/bench.py --robots 10 --strategy moving --prey-cm 270 --steps 10000 \
+    python -m benchmarks.bench --robots 10 --strategy moving --prey-cm 270 --steps 10000 \
         --batch 1024 4096
 
 Writes one JSON per (setup, batch) to --out (default results/bench/) and prints a table.
@@ -11,20 +11,26 @@ import datetime
 import json
 import os
 import platform
-import sys
 import time
 
-sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
 
-import jax  # noqa: E402
-import jax.numpy as jnp  # noqa: E402
-import numpy as np  # noqa: E402
-
-import swarmjax as sj  # noqa: E402
-from swarmjax import config  # noqa: E402
-from swarmjax.config import Model  # noqa: E402
-from swarmjax.knobs import as_jax, knobs  # noqa: E402
-from swarmjax.storage import git_commit  # noqa: E402
+import swarmjax as sj
+from swarmjax.runs.storage import git_commit
+from swarmjax.sim.knobs import as_jax, knobs
+from swarmjax.sim.model import STRATEGIES, Model
+from swarmjax.sim.params import GRID_PROBABILITIES
+from swarmjax.sim.physics import (
+  CAMERA_THREADS,
+  CAMERAS,
+  CONSTRAINTS,
+  MASS_MATRICES,
+  MJX_IMPLS,
+  TRANSMISSIONS,
+)
 
 
 def prey_distance_m(label_cm, params):
@@ -34,7 +40,7 @@ def prey_distance_m(label_cm, params):
 
 def bench_cells(seeds):
   """(P_expl->chain, P_chain->expl) of the bench's trials: trial i at grid cell i mod 100."""
-  grid = np.array(config.GRID_PROBABILITIES, np.float32)
+  grid = np.array(GRID_PROBABILITIES, np.float32)
   return np.repeat(grid, 10)[seeds % 100], np.tile(grid, 10)[seeds % 100]
 
 
@@ -62,7 +68,7 @@ def bench_one(setup, batch, steps, params, physics, repeats):
   run_s = float(np.median(times))
   return {
       "device": str(jax.devices()[0].device_kind), "platform": jax.default_backend(),
-      "n_devices": 1, "jax": jax.__version__, "mujoco": sj.world.mujoco.__version__,
+      "n_devices": 1, "jax": jax.__version__, "mujoco": mujoco.__version__,
       "swarmjax": sj.__version__, "git_commit": git_commit(), "host": platform.node(),
       "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
       "setup": {"n_robots": setup.n_robots, "strategy": setup.strategy,
@@ -88,7 +94,7 @@ def main(argv=None):
   parser = argparse.ArgumentParser(description=__doc__,
                                    formatter_class=argparse.ArgumentDefaultsHelpFormatter)
   parser.add_argument("--robots", type=int, nargs="+", default=[10])
-  parser.add_argument("--strategy", default="moving", choices=config.STRATEGIES)
+  parser.add_argument("--strategy", default="moving", choices=STRATEGIES)
   parser.add_argument("--prey-cm", type=float, default=270.0,
                       help="prey label (180..405) or nest-edge to prey-edge cm; <=0: no prey")
   parser.add_argument("--steps", type=int, default=10_000)
@@ -101,19 +107,19 @@ def main(argv=None):
                       help="contact rows per substep (Physics.max_contacts; 0: every candidate)")
   parser.add_argument("--contact-margin", type=float, default=sj.Physics().contact_margin,
                       help="m; contacts act from this gap on (Physics.contact_margin)")
-  parser.add_argument("--impl", default=sj.Physics().impl, choices=config.MJX_IMPLS,
+  parser.add_argument("--impl", default=sj.Physics().impl, choices=MJX_IMPLS,
                       help="MJX implementation (Physics.impl; warp needs warp-lang)")
   parser.add_argument("--mass-matrix", default=sj.Physics().mass_matrix,
-                      choices=config.MASS_MATRICES, help="Physics.mass_matrix")
+                      choices=MASS_MATRICES, help="Physics.mass_matrix")
   parser.add_argument("--transmission", default=sj.Physics().transmission,
-                      choices=config.TRANSMISSIONS, help="Physics.transmission")
+                      choices=TRANSMISSIONS, help="Physics.transmission")
   parser.add_argument("--constraint", default=sj.Physics().constraint,
-                      choices=config.CONSTRAINTS, help="Physics.constraint (contact rows)")
-  parser.add_argument("--camera", default=sj.Physics().camera, choices=config.CAMERAS,
+                      choices=CONSTRAINTS, help="Physics.constraint (contact rows)")
+  parser.add_argument("--camera", default=sj.Physics().camera, choices=CAMERAS,
                       help="Physics.camera (XLA's two passes, the fused Pallas kernel, or auto: "
                            "fused on a GPU)")
   parser.add_argument("--camera-threads", type=int, default=sj.Physics().camera_threads,
-                      choices=config.CAMERA_THREADS, help="Physics.camera_threads (the fused "
+                      choices=CAMERA_THREADS, help="Physics.camera_threads (the fused "
                       "camera's threads a program)")
   parser.add_argument("--r-init", type=float, default=sj.Params().r_init,
                       help="placement radius (larger swarms need more room)")

@@ -1,6 +1,6 @@
 """Trials per second of the NumPy + MuJoCo C reference, one trial per process on all CPU cores.
 
-    JAX_PLATFORMS=cpu python benchmarks/bench_reference.py --robots 10 --steps 1000
+    JAX_PLATFORMS=cpu python -m benchmarks.bench_reference --robots 10 --steps 1000
 
 Writes a JSON to --out (default results/bench/) and prints one line. Robot-control-steps per
 second compare directly with ``bench.py``'s figure for the same setup.
@@ -11,16 +11,15 @@ import datetime
 import json
 import os
 import platform
-import sys
 import time
 
-sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
+import mujoco
 
-import swarmjax as sj  # noqa: E402
-from benchmarks.bench import prey_distance_m  # noqa: E402
-from swarmjax.storage import git_commit  # noqa: E402
-from swarmjax.reference import run_reference_batch  # noqa: E402
-from swarmjax.reference.numpy_sim import reference_physics  # noqa: E402
+import swarmjax as sj
+from benchmarks.bench import prey_distance_m
+from swarmjax.reference import run_reference_batch
+from swarmjax.reference.numpy_sim import reference_physics
+from swarmjax.runs.storage import git_commit
 
 
 def main(argv=None):
@@ -45,7 +44,7 @@ def main(argv=None):
   solver = reference_physics(physics)  # what the reference's MuJoCo C ran
   result = {
       "implementation": "numpy+mujoco-c reference", "host": platform.node(),
-      "cpu_count": os.cpu_count(), "processes": args.processes, "mujoco": sj.world.mujoco.__version__,
+      "cpu_count": os.cpu_count(), "processes": args.processes, "mujoco": mujoco.__version__,
       "git_commit": git_commit(),
       "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
       "setup": {"n_robots": setup.n_robots, "strategy": setup.strategy,

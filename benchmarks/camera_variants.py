@@ -1,9 +1,8 @@
 """The camera written other ways, against `perception.camera`: same outputs, other kernels.
 
-    python benchmarks/camera_variants.py --batch 8192 [--out results/bench]
+    python -m benchmarks.camera_variants --batch 8192 [--out results/bench]
 
-Issue 16's largest remaining cost is the camera (40% of the GPU step's kernel time, its three
-largest fusions the step's three largest kernels; benchmarks/NOTES.md). It does two passes over
+The camera is a large share of the GPU step (docs/performance.md). It does two passes over
 (rays x objects): each ray's first hit (a reduction over objects), then each object's rays (four
 reductions over rays: seen, nearest distance, the two sums of the circular mean). The variants
 change only how those passes are laid out for XLA:
@@ -12,7 +11,7 @@ change only how those passes are laid out for XLA:
 - ``unrolled first hit``: the first pass as a chain of elementwise minima over the objects (one
   loop kernel, no reduction), the second as committed;
 - ``unrolled, rays minor``: both;
-- ``fused ...``: `swarmjax.fused_camera`, both passes in one Pallas kernel a robot (Triton on a
+- ``fused ...``: `swarmjax.sim.fused_camera`, both passes in one Pallas kernel a robot (Triton on a
   GPU), skipping the objects out of range unless "no cull", with 32, 64, 128 or 256 threads
   (1, 2, 4 or 8 warps) a program,
   and with the objects turned into the observer's frame instead of every ray ("observer frame").
@@ -32,21 +31,25 @@ import argparse
 import functools
 import json
 import os
-import sys
 import time
 
-sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
+import jax
+import jax.numpy as jnp
+import numpy as np
 
-import jax  # noqa: E402
-import jax.numpy as jnp  # noqa: E402
-import numpy as np  # noqa: E402
-
-import swarmjax as sj  # noqa: E402
-from swarmjax import fused_camera  # noqa: E402
-from benchmarks.stages import batch_start, compiled_cost, timed  # noqa: E402
-from swarmjax.perception import Objects, camera, cast_rays, objects_seen, ray_angles, \
-  seen_objects, visible_to  # noqa: E402
-from swarmjax.trial import make_scene  # noqa: E402
+import swarmjax as sj
+from benchmarks.stages import batch_start, compiled_cost, timed
+from swarmjax.sim import fused_camera
+from swarmjax.sim.perception import (
+  Objects,
+  camera,
+  cast_rays,
+  objects_seen,
+  ray_angles,
+  seen_objects,
+  visible_to,
+)
+from swarmjax.sim.trial import make_scene
 
 
 def first_hit_unrolled(origin, heading, angles, scene, visible):
@@ -86,7 +89,7 @@ def variant(first_hit, per_object):
 
 
 def fused(**options):
-  """`swarmjax.fused_camera.camera` with these options."""
+  """`swarmjax.sim.fused_camera.camera` with these options."""
   return functools.partial(fused_camera.camera, **options)
 
 

@@ -1,8 +1,8 @@
 """Same outcomes? A physics lever against the default physics, on the same seeds.
 
-    python benchmarks/equivalence.py --physics max_contacts=24 --seeds 500
+    python -m benchmarks.equivalence --physics max_contacts=24 --seeds 500
 
-The rule, fixed before any lever was measured (issue 16): 10-robot goal search (moving, prey
+The rule, fixed before any lever was measured: 10-robot goal search (moving, prey
 at the 270 cm label), 10,000 steps, three cells of the goal-search sub-grid, 500 seeds each.
 Per cell, the success rate and the mean largest distance of the lever may differ from the
 default's by at most 3 standard errors of the difference (the two runs' SEs added in
@@ -14,17 +14,14 @@ import argparse
 import datetime
 import json
 import os
-import sys
 
-sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
+import jax
+import numpy as np
 
-import jax  # noqa: E402
-import numpy as np  # noqa: E402
-
-import swarmjax as sj  # noqa: E402
-from swarmjax.batch import run_batch  # noqa: E402
-from swarmjax.cli import parse_overrides  # noqa: E402
-from swarmjax.storage import git_commit  # noqa: E402
+import swarmjax as sj
+from swarmjax.cli import parse_overrides
+from swarmjax.runs.storage import git_commit
+from swarmjax.sim.batch import run_batch
 
 CELLS = ((0.02, 0.001), (0.1, 0.02), (0.5, 0.2))  # (P e->c, P c->e)
 

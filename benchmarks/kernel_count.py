@@ -1,6 +1,6 @@
 """Kernels launched per control step, read from the compiled program (no profiler needed).
 
-    python benchmarks/kernel_count.py --robots 10 --batch 8192
+    python -m benchmarks.kernel_count --robots 10 --batch 8192
 
 Compiles the rollout's own step (``trial.step``, vmapped over a batch) and one substep,
 then walks XLA's optimised HLO: every top-level instruction of a computation that is not
@@ -16,18 +16,14 @@ import collections
 import json
 import os
 import re
-import sys
 
-sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
+import jax
+import jax.numpy as jnp
 
-import jax  # noqa: E402
-import jax.numpy as jnp  # noqa: E402
-
-import swarmjax as sj  # noqa: E402
-from benchmarks.stages import batch_start  # noqa: E402
-from swarmjax import trial  # noqa: E402
-from swarmjax.cli import physics_overrides  # noqa: E402
-from swarmjax import world  # noqa: E402
+import swarmjax as sj
+from benchmarks.stages import batch_start
+from swarmjax.cli import physics_overrides
+from swarmjax.sim import mjx_stages, trial
 
 NOT_KERNELS = {"parameter", "constant", "tuple", "get-tuple-element", "bitcast", "after-all",
                "partition-id", "replica-id", "opt-barrier", "add-dependency", "domain"}
@@ -124,7 +120,7 @@ def main(argv=None):
     w, mjx_model, keys, _, _, carry, k = batch_start(setup, params, physics, args.batch)
     step = jax.vmap(lambda c, key, kn: trial.step(c, jnp.int32(0), mjx_model, key, kn, w,
                                                   False)[0])
-    substep = jax.vmap(lambda d, f=world.substep_function(physics): f(mjx_model.model, d))
+    substep = jax.vmap(lambda d, f=mjx_stages.substep_function(physics): f(mjx_model.model, d))
     for stage, fn, fargs in (("control step", step, (carry, keys, k)),
                              ("one substep", substep, (carry.data,))):
       ops, unknown = kernels(fn, *fargs)

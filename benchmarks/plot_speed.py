@@ -1,11 +1,11 @@
-"""Issue 16's history as a figure: every GPU run of the 10-robot goal-search benchmark in
+"""The speed record as a figure: every GPU run of the 10-robot goal-search benchmark in
 ``results/bench`` against the day it ran, by card, with the 400 trials/s target.
 
-    python benchmarks/plot_speed.py [--bench results/bench] [--out results/bench/speed-history.png]
+    python -m benchmarks.plot_speed [--bench results/bench] [--out results/bench/speed-history.png]
 
 Reads the JSONs that ``bench.py`` writes (10 robots, moving, goal search; runs of at least 1,000
 steps and a batch of at least 1,024, so that the rate at 10,000 steps can be read off: the
-cost per trial-step does not depend on the horizon, NOTES). A filled marker is a run of 10,000
+cost per trial-step does not depend on the horizon). A filled marker is a run of 10,000
 steps, a hollow one a shorter run scaled to 10,000; the line is the best rate so far. Levers that
 were measured and rejected are points too: the figure shows runs, not defaults.
 """
@@ -17,7 +17,7 @@ import json
 import os
 
 CARDS = {"NVIDIA H100 80GB HBM3": ("H100", "tab:blue"), "NVIDIA H200": ("H200", "tab:orange")}
-TARGET = 400.0  # trials/s at 10,000 steps on one H100 (issue 16)
+TARGET = 400.0  # trials/s at 10,000 steps on one H100: the speed target
 
 
 def runs(bench_dir: str) -> list:
@@ -57,7 +57,7 @@ def plot(found: list, path: str) -> None:
     line.append((w, best))
   ax.step([w for w, _ in line], [b for _, b in line], where="post", color="grey", lw=1,
           label="best so far")
-  ax.axhline(TARGET, color="tab:red", ls="--", lw=1, label="issue 16's target (H100)")
+  ax.axhline(TARGET, color="tab:red", ls="--", lw=1, label="target (H100)")
   ax.set_yscale("log")
   ax.set_yticks([20, 50, 100, 200, 400])
   ax.yaxis.set_major_formatter(matplotlib.ticker.ScalarFormatter())

@@ -1,6 +1,6 @@
 """Where a control step's device time goes: the rollout's kernels, timed by JAX's profiler.
 
-    python benchmarks/profile_step.py --batch 8192 --steps 20 --out results/bench/profile.json
+    python -m benchmarks.profile_step --batch 8192 --steps 20 --out results/bench/profile.json
 
 Compiles the bench's rollout (10-robot goal search, moving, prey at 270 cm, the bench's cells),
 runs it once to warm up, then once under ``jax.profiler.trace``, and reads the trace back
@@ -22,21 +22,18 @@ import glob
 import json
 import os
 import re
-import sys
 import tempfile
 import time
 
-sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
+import jax
+from mujoco.mjx._src import collision_driver, constraint, passive, smooth, solver
 
-import jax  # noqa: E402
-from mujoco.mjx._src import collision_driver, constraint, passive, smooth, solver  # noqa: E402
-
-import swarmjax as sj  # noqa: E402
-from benchmarks.bench import bench_batch  # noqa: E402
-from benchmarks.kernel_count import computations, opcode  # noqa: E402
-from swarmjax import metrics, trial, world  # noqa: E402
-from swarmjax.cli import physics_overrides  # noqa: E402
-from swarmjax.storage import git_commit  # noqa: E402
+import swarmjax as sj
+from benchmarks.bench import bench_batch
+from benchmarks.kernel_count import computations, opcode
+from swarmjax.cli import physics_overrides
+from swarmjax.runs.storage import git_commit
+from swarmjax.sim import metrics, trial, world
 
 # (module, function name): functions called through their module's globals at run time, so a
 # wrapped copy put back in the module is the one the traced program calls.

@@ -1,6 +1,6 @@
 """Cost of each stage of one control step, timed apart on a batch of trials.
 
-    python benchmarks/stages.py --robots 10 --batch 1024
+    python -m benchmarks.stages --robots 10 --batch 1024
 
 Stages: camera (noise-free rays for every robot), control (noise, proximity, transition,
 behaviour, wheel map), physics (the MJX substeps of one control step), camera + connectivity
@@ -14,22 +14,19 @@ only once.
 """
 
 import argparse
-import os
-import sys
 import time
 
-sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
+import jax
+import jax.numpy as jnp
+import numpy as np
 
-import jax  # noqa: E402
-import jax.numpy as jnp  # noqa: E402
-import numpy as np  # noqa: E402
-
-import swarmjax as sj  # noqa: E402
-from swarmjax import metrics, trial, world  # noqa: E402
-from swarmjax.config import Model  # noqa: E402
-from swarmjax.controller import initial_controller  # noqa: E402
-from swarmjax.knobs import as_jax, knobs  # noqa: E402
-from swarmjax.trial import World, control, make_scene, observe, place_robots  # noqa: E402
+import swarmjax as sj
+from swarmjax.sim import metrics, mjx_stages, trial, world
+from swarmjax.sim.controller import initial_controller
+from swarmjax.sim.knobs import as_jax, knobs
+from swarmjax.sim.model import Model
+from swarmjax.sim.physics import MASS_MATRICES, TRANSMISSIONS
+from swarmjax.sim.trial import World, control, make_scene, observe, place_robots
 
 
 def compiled_cost(fn, *args):
@@ -73,9 +70,9 @@ def main(argv=None):
   parser.add_argument("--iterations", type=int, default=sj.Physics().solver_iterations)
   parser.add_argument("--ls-iterations", type=int, default=sj.Physics().ls_iterations)
   parser.add_argument("--mass-matrix", default=sj.Physics().mass_matrix,
-                      choices=sj.config.MASS_MATRICES, help="Physics.mass_matrix")
+                      choices=MASS_MATRICES, help="Physics.mass_matrix")
   parser.add_argument("--transmission", default=sj.Physics().transmission,
-                      choices=sj.config.TRANSMISSIONS, help="Physics.transmission")
+                      choices=TRANSMISSIONS, help="Physics.transmission")
   parser.add_argument("--peak-gbs", type=float, default=3350.0,
                       help="card's memory bandwidth in GB/s for the floor estimate (H100 SXM: "
                            "3350, H200: 4800)")
@@ -113,7 +110,7 @@ def main(argv=None):
   stages = {
       "camera only": (jax.vmap(cam), (pose, ctrl)),
       "camera + control": (jax.vmap(ctl), (pose, ctrl, keys, k)),
-      "one MJX substep": (jax.vmap(world.substep_function(physics), in_axes=(None, 0)),
+      "one MJX substep": (jax.vmap(mjx_stages.substep_function(physics), in_axes=(None, 0)),
                           (mjx_model.model, data)),
       f"physics ({physics.substeps} substeps)": (jax.vmap(phys, in_axes=(None, 0, 0)),
                                                 (mjx_model, data, wheels)),

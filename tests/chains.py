@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from swarmjax.codes import State
+from swarmjax.sim.codes import State
 
 CHAIN = (State.CHAIN_LAST, State.CHAIN_NOT_LAST)
 

@@ -6,6 +6,7 @@ import os
 import sys
 
 import numpy as np
+import pytest
 
 sys.path.insert(0, os.path.dirname(__file__))
 # Commands run in-process must not leave compiled programs in the user's cache
@@ -13,6 +14,15 @@ sys.path.insert(0, os.path.dirname(__file__))
 os.environ["SWARMJAX_NO_CACHE"] = "1"
 
 import swarmjax as sj  # noqa: E402
+
+
+def committed(folder: str) -> str:
+  """``folder`` (a committed results folder), or a skip where it is absent (a checkout without
+  the grids): for the tests marked ``data``."""
+  if not os.path.isdir(folder):
+    pytest.skip(f"{folder} is not in this checkout")
+  return folder
+
 
 # One batch per strategy: 5 robots, 3,000 steps. Trials 0-7 are the emergent-behaviour seeds at
 # the issue's pair; trials 8-15 spread over the grid to exercise every transition.

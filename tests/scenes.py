@@ -4,11 +4,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from swarmjax.codes import Colour, State
-from swarmjax.config import Model
-from swarmjax.controller import Controller
-from swarmjax.knobs import as_jax, knobs, one
-from swarmjax.perception import Objects
+from swarmjax.sim.codes import Colour, State
+from swarmjax.sim.controller import Controller
+from swarmjax.sim.knobs import as_jax, knobs, one
+from swarmjax.sim.model import Model
+from swarmjax.sim.perception import Objects
 
 N_OBJ = 8  # room for six robots, the nest (index 6) and the prey (index 7)
 NEST = N_OBJ - 2

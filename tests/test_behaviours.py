@@ -2,12 +2,13 @@
 
 import numpy as np
 import pytest
-
 from scenes import NEST, knob, objects, robot
-from swarmjax.behaviours import behaviour, choose_member, wheel_speeds
-from swarmjax.codes import Colour, State
-from swarmjax.controller import neighbours
-from swarmjax.config import STRATEGY_TERMS, Params
+
+from swarmjax.sim.behaviours import behaviour, choose_member, wheel_speeds
+from swarmjax.sim.codes import Colour, State
+from swarmjax.sim.controller import neighbours
+from swarmjax.sim.model import STRATEGY_TERMS
+from swarmjax.sim.params import Params
 
 P = Params()
 B, G, R, X = Colour.BLUE, Colour.GREEN, Colour.RED, Colour.EXPLORER

@@ -2,6 +2,7 @@
 perturbation breaks the claim it aims at), and the runner's resume and refusal."""
 
 import dataclasses
+import glob
 import json
 import math
 import os
@@ -12,7 +13,9 @@ import pandas as pd
 import pytest
 
 from swarmjax import calibration as cal
-from swarmjax.config import GRID_PROBABILITIES, Model, Physics
+from swarmjax.sim.model import Model
+from swarmjax.sim.params import GRID_PROBABILITIES, Params
+from swarmjax.sim.physics import Physics
 
 RANGES = {("static", 5): (70, 160), ("aligning", 5): (90, 210), ("moving", 5): (90, 210),
           ("static", 10): (105, 275), ("aligning", 10): (160, 390), ("moving", 10): (160, 420)}
@@ -124,7 +127,7 @@ def test_vary_changes_one_thing_of_the_base_each():
                                         "leave_rule=nothing_else"]
   assert variants[0].params == base.params and variants[0].model.leave_rule == "only_previous"
   assert variants[1].model == base.model
-  assert variants[1].apply(cal.Params()).camera_colour_noise == 0.01
+  assert variants[1].apply(Params()).camera_colour_noise == 0.01
   assert variants[2].model.leave_rule == "nothing_else"
 
 
@@ -132,9 +135,9 @@ def test_vary_can_change_several_things_in_one_variant():
   base = cal.defaults_variant()
   both, alone = cal.varied(base, [(("v_max", 0.15), ("g_mp_last", 0.175)), ("v_max", 0.15)])
   assert both.name == "v_max=0.15+g_mp_last=0.175" and both.model == base.model
-  p = both.apply(cal.Params())
+  p = both.apply(Params())
   assert (p.v_max, p.g_mp_last) == (0.15, 0.175)
-  assert alone.apply(cal.Params()).g_mp_last == cal.Params().g_mp_last
+  assert alone.apply(Params()).g_mp_last == Params().g_mp_last
 
 
 def test_variant_sets_cover_every_reading_one_at_a_time():
@@ -150,18 +153,18 @@ def test_run_resumes_from_its_chunks_and_refuses_another_config(tmp_path):
   config = cal.CalibrationConfig(variants=variants, robots=(5,), grid=(0.01, 1.0), seeds=(0, 1),
                                  steps=3)
   out = str(tmp_path / "cal")
-  first = cal.run_calibration(config, out, chunk=16, progress=lambda _: None)
+  first = cal.run_calibration(config, out, chunk=16, progress=False)
   assert len(first) == 2 * 3 * 4 * 2 and set(first.variant) == {"a", "b"}
-  chunks = sorted(os.listdir(os.path.join(out, "chunks")))
-  os.remove(os.path.join(out, "chunks", chunks[-1]))
-  again = cal.run_calibration(config, out, chunk=16, progress=lambda _: None)
+  chunks = sorted(glob.glob(os.path.join(out, "chunks", "*", "*.parquet")))
+  os.remove(chunks[-1])
+  again = cal.run_calibration(config, out, chunk=16, progress=False)
   key = ["variant", "strategy", "p_expl_chain", "p_chain_expl", "seed"]
   pd.testing.assert_frame_equal(first.sort_values(key).reset_index(drop=True),
                                 again.sort_values(key).reset_index(drop=True))
   other = cal.CalibrationConfig(variants=variants, robots=(5,), grid=(0.01, 1.0),
                                 seeds=(0, 1), steps=4)
   with pytest.raises(ValueError, match="another config"):
-    cal.run_calibration(other, out, chunk=16, progress=lambda _: None)
+    cal.run_calibration(other, out, chunk=16, progress=False)
 
 
 def test_b2_a_lone_moving_chain_of_three_turns_about_once_in_five_minutes_and_holds():
@@ -181,7 +184,7 @@ def test_b1_an_explorer_circles_the_nest_at_its_distance():
 def test_goal_table_reports_the_best_cell_the_held_out_best_and_the_grid_mean():
   wins = {(0.02, 0.2): {1, 2, 3}, (0.5, 1.0): {0, 2}}  # the second is lucky on the even seeds
   rows = [("v", "static", 180, a, b, seed, seed in wins.get((a, b), ()))
-          for a in cal.GOAL_P_EXPL_CHAIN for b in cal.GOAL_P_CHAIN_EXPL for seed in range(4)]
+          for a in (0.005, 0.02, 0.1, 0.5) for b in (0.001, 0.02, 0.2, 1.0) for seed in range(4)]
   trials = pd.DataFrame(rows, columns=["variant", "strategy", "prey_distance_cm",
                                        "p_expl_chain", "p_chain_expl", "seed", "success"])
   row = cal.goal_table(trials).iloc[0]
@@ -206,7 +209,7 @@ def test_a_folder_recorded_before_a_physics_or_model_field_existed_is_claimed_as
   manifest = str(tmp_path / "calibration.json")
   with open(manifest, "w") as f:
     json.dump({"config": old}, f)
-  cal._own_folder(manifest, {"config": config.to_json()})  # what that code ran
+  cal.own_folder(manifest, {"config": config.to_json()})  # what that code ran
   for changed in (cal.CalibrationConfig(variants=config.variants, seeds=(0, 1), steps=10),
                   cal.CalibrationConfig(variants=(cal.defaults_variant(),), seeds=(0, 1),
                                         steps=10, physics=then),
@@ -214,18 +217,18 @@ def test_a_folder_recorded_before_a_physics_or_model_field_existed_is_claimed_as
                       then_model, merge_distance="perceived")),), seeds=(0, 1), steps=10,
                       physics=then)):
     with pytest.raises(ValueError, match="another config"):
-      cal._own_folder(manifest, {"config": changed.to_json()})
+      cal.own_folder(manifest, {"config": changed.to_json()})
 
 
 def test_a_sweep_folder_is_scored_at_the_parameters_it_recorded(tmp_path, monkeypatch):
   # The committed smoke sweep (moving, 5 robots, 3 x 3 grid): one variant named after the
   # folder, its B1 and B2 scenes at the Params and Physics of its manifest, not today's defaults.
   from swarmjax import cli
-  from swarmjax.design import SweepConfig
-  from swarmjax.storage import recorded_metadata
+  from swarmjax.runs.design import SweepConfig
+  from swarmjax.runs.storage import recorded_metadata
   smoke = os.path.join(os.path.dirname(__file__), "..", "results", "smoke")
   asked = []
-  monkeypatch.setattr(cal, "scenes", lambda params, physics, seeds: asked.append(
+  monkeypatch.setattr(cal.outputs, "scenes", lambda params, physics, seeds: asked.append(
       (params, physics, seeds)) or {"B1": (14.0, 0.1, 0.3), "B2": (1.0, 0.05, 3)})
 
   def run(*argv):
@@ -245,28 +248,56 @@ def test_a_sweep_folder_is_scored_at_the_parameters_it_recorded(tmp_path, monkey
 def test_a_goal_folder_is_claimed_by_its_record_and_its_table_reads_the_horizon_there(tmp_path):
   config = cal.CalibrationConfig(variants=(cal.defaults_variant(),), seeds=(0, 1), steps=10_000)
   recorded = config.to_json()
-  record = {**{k: recorded[k] for k in ("variants", "steps", "params", "physics")},
+  record = {**{k: recorded[k] for k in ("variants", "grid", "steps", "params", "physics")},
             "goal_seeds": [0, 1]}
   manifest = str(tmp_path / "goal.json")
-  cal._own_folder(manifest, record)
-  cal._own_folder(manifest, record)  # the same run again: accepted
+  cal.own_folder(manifest, record)
+  cal.own_folder(manifest, record)  # the same run again: accepted
   with pytest.raises(ValueError, match="another config"):
-    cal._own_folder(manifest, {**record, "goal_seeds": [0, 1, 2]})
+    cal.own_folder(manifest, {**record, "goal_seeds": [0, 1, 2]})
   trials = pd.DataFrame([("defaults", s, d, a, b, seed, False, "1 x test card")
-                         for s, d in cal.GOAL_SETUPS for a in cal.GOAL_P_EXPL_CHAIN
-                         for b in cal.GOAL_P_CHAIN_EXPL for seed in (0, 1)],
+                         for s, d in cal.GOAL_SETUPS for a in (0.01, 0.1)
+                         for b in (0.001, 0.1) for seed in (0, 1)],
                         columns=["variant", "strategy", "prey_distance_cm", "p_expl_chain",
                                  "p_chain_expl", "seed", "success", "device"])
-  text = cal.write_goal_outputs(str(tmp_path), trials)
+  text = cal.write_goal_outputs(str(tmp_path), trials, 1000.0)
   assert "1,000 s" in text and "on 1 x test card" in text
   assert text == open(tmp_path / "goal.md").read()
+  # no trial succeeds: every best-cell item and G4 fail but static's 34% at 270 cm, which two
+  # seeds a cell cannot tell from 0 (2 SE of the 1/(2n) floor: 0.5); the ordering holds
+  scores = pd.read_csv(tmp_path / "goal-score.csv")
+  assert len(scores) == 16 and list(scores.claim[scores.holds]) == ["G1", "G5", "G5", "G5"]
+  assert os.path.exists(tmp_path / "goal-score.png")
+
+
+def test_goal_claims_score_the_thesis_items_from_cells():
+  # best cells at the thesis's values hold, one far below fails; G4 reads the lowest cell at
+  # P e->c >= 0.01 only; G5 fails where static beats moving by more than 2 SE.
+  rate = {("static", 180): 0.95, ("static", 225): 0.60, ("static", 270): 0.90,
+          ("aligning", 180): 0.95, ("aligning", 225): 0.78, ("aligning", 270): 0.56,
+          ("moving", 180): 1.0, ("moving", 225): 1.0, ("moving", 270): 0.4,
+          ("moving", 315): 0.93, ("moving", 360): 0.84, ("moving", 405): 0.74}
+  rows = []
+  for (s, d), p in rate.items():
+    for a in (0.001, 0.01, 1.0):
+      n_win = round(100 * (p if a != 0.001 or s != "moving" else 0.1))
+      rows += [("v", s, d, a, 0.1, seed, seed < n_win) for seed in range(100)]
+  trials = pd.DataFrame(rows, columns=["variant", "strategy", "prey_distance_cm",
+                                       "p_expl_chain", "p_chain_expl", "seed", "success"])
+  scores = cal.score_goal(cal.goal_cells(trials)).set_index("item")
+  assert not scores.loc["static 270 cm", "holds"] and not scores.loc["moving 270 cm", "holds"]
+  assert scores.holds.sum() == 16 - 2 - 1  # and G5 at 270 cm: static 0.90 above moving 0.40
+  assert not scores.loc["270 cm", "holds"] and scores.loc["180 cm", "holds"]
+  g4 = scores.loc["moving 180 cm, every cell P e->c >= 0.01"]
+  assert g4.holds and g4.value == 1.0
 
 
 @pytest.mark.parametrize("jobs, expected", [
     ("defaults:0-19 --physics substeps=3 --out A",
      ["--variants defaults --seeds 0-19 --physics substeps=3 --out A --chunk 60"]),
     ("sensitivity:0-9 compare:0-19",
-     ["--variants sensitivity --seeds 0-9 --chunk 60", "--variants compare --seeds 0-19 --chunk 60"]),
+     ["--variants sensitivity --seeds 0-9 --chunk 60",
+      "--variants compare --seeds 0-19 --chunk 60"]),
     ("defaults:0-19 --vary v_max=0.15 --out A; defaults:0-3 --out B",
      ["--variants defaults --seeds 0-19 --vary v_max=0.15 --out A --chunk 60",
       "--variants defaults --seeds 0-3 --out B --chunk 60"])])
@@ -274,11 +305,12 @@ def test_the_device_script_runs_each_calibration_job_with_its_own_arguments(jobs
                                                                            tmp_path):
   bin_dir = tmp_path / "bin"
   bin_dir.mkdir()
-  (bin_dir / "python3").write_text('#!/bin/sh\nshift 3\necho "$@"\n')  # drops "-m swarmjax calibrate"
+  # drops "-m swarmjax calibrate"
+  (bin_dir / "python3").write_text('#!/bin/sh\nshift 3\necho "$@"\n')
   (bin_dir / "python3").chmod(0o755)
   live, out = tmp_path / "live", tmp_path / "out"
   out.mkdir()
-  script = os.path.join(os.path.dirname(__file__), "..", "benchmarks", "device_calibrate.sh")
+  script = os.path.join(os.path.dirname(__file__), "..", "benchmarks", "device", "calibrate.sh")
   env = {**os.environ, "PATH": f"{bin_dir}:{os.environ['PATH']}", "SWARMJAX_SKIP_SETUP": "1",
          "SWARMJAX_LIVE": str(live), "OUT": str(out)}
   run = subprocess.run(["bash", script, "30", "abc", jobs, "--chunk 60"], cwd=tmp_path, env=env,

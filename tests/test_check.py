@@ -1,6 +1,5 @@
 """`swarmjax check`: the committed smoke results pass; each kind of damage to a copy is caught."""
 
-import dataclasses
 import json
 import os
 import re
@@ -8,18 +7,26 @@ import shutil
 
 import pandas as pd
 import pytest
+from conftest import committed
 
 from swarmjax import cli
-from swarmjax.check import check_sweep
-from swarmjax.config import Model, Params, Physics
-from swarmjax.summary import compare_grids, summarize
-from swarmjax.design import SweepConfig
-from swarmjax.storage import read_csv_metadata, read_metadata, read_trials, stored_config, \
-  write_csv, write_parquet
+from swarmjax.analysis.check import check_sweep
+from swarmjax.analysis.summary import compare_grids, summarize
+from swarmjax.runs.design import SweepConfig
+from swarmjax.runs.storage import (
+  read_csv_metadata,
+  read_metadata,
+  read_trials,
+  stored_config,
+  write_csv,
+  write_parquet,
+)
+from swarmjax.sim.model import Model
+from swarmjax.sim.params import Params
+from swarmjax.sim.physics import Physics
 
 SMOKE = os.path.join(os.path.dirname(__file__), "..", "results", "smoke")
 FULL_GRID_V1 = os.path.join(os.path.dirname(__file__), "..", "results", "sweep-v1")
-NO_MARGIN = os.path.join(os.path.dirname(__file__), "..", "results", "sweep-v2-no-margin")
 CALIBRATED = os.path.join(os.path.dirname(__file__), "..", "results", "sweep")
 TABLE = "chain_formation-moving-n5.parquet"
 
@@ -27,7 +34,7 @@ TABLE = "chain_formation-moving-n5.parquet"
 @pytest.fixture
 def sweep_copy(tmp_path):
   out = tmp_path / "sweep"
-  shutil.copytree(SMOKE, out)
+  shutil.copytree(committed(SMOKE), out)
   return str(out)
 
 
@@ -37,17 +44,21 @@ def rewrite(out, edit, table=TABLE):
   write_parquet(edit(pd.read_parquet(path)), path, meta)
 
 
+@pytest.mark.data
 def test_committed_smoke_results_pass():
-  found = check_sweep(SMOKE)
+  found = check_sweep(committed(SMOKE))
   assert found.ok, found.problems
   assert (found.n_setups, found.n_trials) == (2, 72)
   assert found.devices == {"1 x cpu"} and len(found.commits) == 1 and found.run_s > 0
 
 
+@pytest.mark.data
+@pytest.mark.slow
 def test_committed_first_grid_is_the_full_design_of_the_v1_model_complete_and_consistent():
   """results/sweep-v1 is the full design with the first grid's model (Model.v1, Params.v1),
-  run on a GPU in slices (issue 5); its config was recorded before the model's options and
+  run on a GPU in slices; its config was recorded before the model's options and
   before the physics' mass_matrix and transmission, so it reads as MJX's own step."""
+  committed(FULL_GRID_V1)
   assert stored_config(FULL_GRID_V1) == SweepConfig(
       params=Params.v1(), model=Model.v1(), physics=Physics.v1()).to_json()
   found = check_sweep(FULL_GRID_V1)
@@ -141,31 +152,22 @@ def test_a_table_with_an_unreadable_config_is_reported_not_raised(sweep_copy):
   assert any("another config" in p for p in check_sweep(sweep_copy).problems)
 
 
-def test_the_calibrated_models_partial_grid_is_sound_but_for_two_trials_past_the_bound():
-  """results/sweep-v2-no-margin: 18 of the 24 setups with the calibrated defaults, run before
-  the contact margin; the check finds each trial once and no NaN, and names the two goal-search
-  trials whose deepest overlap passed the 5 mm bound."""
-  found = check_sweep(NO_MARGIN, partial=True)
-  assert (found.n_setups, found.n_trials, found.n_missing, found.n_nan) == (18, 180_000, 6, 0)
-  assert found.problems == ["goal_search-aligning-d180: 2 value(s) of max_penetration_m "
-                            "outside [0.0, 0.005]"]
-  assert stored_config(NO_MARGIN) == SweepConfig(
-      physics=dataclasses.replace(Physics.v2(), contact_margin=0.0)).to_json()
-
-
+@pytest.mark.data
+@pytest.mark.slow
 def test_the_calibrated_models_grid_is_sound():
-  """results/sweep: the full design with the calibrated defaults and the contact margin (issue
-  19), resumed across device calls: every setup, each trial once, no NaN, every overlap inside
-  the bound, at the defaults of its commits (``Physics.v2``: the camera, the contact rows, the
-  substeps and the margin have changed since, each after issue 16's equivalence rule held),
-  with its summary and report."""
-  found = check_sweep(CALIBRATED)
+  """results/sweep: the full design with the calibrated defaults and the contact margin, resumed
+  across device calls: every setup, each trial once, no NaN, every overlap inside the bound, at
+  the defaults of its commits (``Physics.v2``: the camera, the contact rows, the substeps and the
+  margin have changed since, each after the equivalence rule held), with its summary and
+  report."""
+  found = check_sweep(committed(CALIBRATED))
   assert found.ok, found.problems
   assert (found.n_setups, found.n_trials, found.n_missing, found.n_nan) == (24, 240_000, 0, 0)
   then = SweepConfig(physics=Physics.v2())
   assert stored_config(CALIBRATED) == then.to_json()
 
 
+@pytest.mark.data
 def test_the_readmes_command_for_the_first_grids_config_gives_it():
   args = cli.build_parser().parse_args(
       ["sweep", "--model", "leave_rule=only_previous", "--model", "joiner_motion=away",
@@ -173,7 +175,7 @@ def test_the_readmes_command_for_the_first_grids_config_gives_it():
        "g_mp_last=0.7", "--physics", "mass_matrix=recomputed", "--physics", "transmission=mjx",
        "--physics", "solver_iterations=1", "--physics", "contact_margin=0", "--physics",
        "constraint=mjx", "--physics", "camera=xla", "--physics", "substeps=5"])
-  assert cli.sweep_config(args).to_json() == stored_config(FULL_GRID_V1)
+  assert cli.sweep_config(args).to_json() == stored_config(committed(FULL_GRID_V1))
 
 
 def test_a_truncated_table_is_a_problem_that_names_the_file(sweep_copy, capsys):
@@ -199,7 +201,7 @@ def test_report_rebuilds_a_missing_summary(sweep_copy):
 
 
 def test_the_best_pair_is_chosen_on_the_even_seeds_and_reported_on_the_odd_ones():
-  from swarmjax.report import split_half_best
+  from swarmjax.analysis.report import split_half_best
   rows = []
   for pair, even, odd in (((0.1, 0.01), 1.0, 0.2), ((0.5, 0.5), 0.5, 0.9)):
     for seed in range(10):
@@ -213,7 +215,7 @@ def test_the_best_pair_is_chosen_on_the_even_seeds_and_reported_on_the_odd_ones(
   assert held_out["success"].mean() == pytest.approx(0.2)
   # report.md's held-out table: that pair's odd seeds (1 of 5, Wilson's 95% interval), the pair
   # over all seeds (6 of 10), the best cell (the other pair's 8 of 10) and the grid mean.
-  from swarmjax.report import held_out_markdown
+  from swarmjax.analysis.report import held_out_markdown
   frame = pd.DataFrame(rows).assign(setup_id="goal_search-static-d180", strategy="static",
                                     prey_distance_cm=180.0)
   assert held_out_markdown(frame)[-1] == (

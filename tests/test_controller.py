@@ -3,11 +3,11 @@ robot."""
 
 import numpy as np
 import pytest
-
 from scenes import NEST, PREY, knob, member, objects, robot
-from swarmjax.codes import Colour, State
-from swarmjax.config import Params
-from swarmjax.controller import TABLE_ROWS, transition
+
+from swarmjax.sim.codes import Colour, State
+from swarmjax.sim.controller import TABLE_ROWS, transition
+from swarmjax.sim.params import Params
 
 P = Params()
 B, G, R, X = Colour.BLUE, Colour.GREEN, Colour.RED, Colour.EXPLORER

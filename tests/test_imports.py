@@ -1,5 +1,6 @@
 """The package's modules import each other without a cycle (module-level imports; an import
-inside a function runs only when called and is left out)."""
+inside a function runs only when called and is left out), and the layers keep their order: the
+traced simulation (``swarmjax.sim``) and the reference import no other layer, anywhere."""
 
 import ast
 import os
@@ -7,8 +8,9 @@ import os
 PACKAGE = os.path.join(os.path.dirname(__file__), "..", "swarmjax")
 
 
-def module_imports():
-  """{module: set of swarmjax modules it imports at module level}."""
+def module_imports(anywhere: bool = False):
+  """{module: set of swarmjax modules it imports at module level (``anywhere``: also inside
+  functions)}."""
   graph = {}
   for folder, _, files in os.walk(PACKAGE):
     for name in files:
@@ -18,7 +20,8 @@ def module_imports():
       rel = os.path.relpath(path, os.path.dirname(PACKAGE))[:-3].replace(os.sep, ".")
       module = rel[:-len(".__init__")] if rel.endswith(".__init__") else rel
       found = set()
-      for node in ast.parse(open(path).read()).body:
+      tree = ast.parse(open(path).read())
+      for node in (ast.walk(tree) if anywhere else tree.body):
         if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
           if node.module == "swarmjax":
             found |= {f"swarmjax.{a.name}" for a in node.names}
@@ -63,6 +66,38 @@ def test_the_cycle_finder_finds_one():
 
 def test_no_import_cycle_in_the_package():
   graph = module_imports()
-  assert "swarmjax.schema" in graph and "swarmjax.controller" in graph["swarmjax.schema"]
+  assert "swarmjax.sim.controller" in graph["swarmjax.runs.schema"]
   found = cycle({m: d - {m} for m, d in graph.items() if m != "swarmjax"})
   assert found is None, " -> ".join(found)
+
+
+# The layers a layer may import, besides itself and the shared modules.
+SHARED = {"swarmjax", "swarmjax._env", "swarmjax.checks"}
+LAYERS = {"sim": set(), "reference": {"sim"}}
+
+
+def layer(module: str) -> str:
+  return module.split(".")[1] if module.count(".") else ""
+
+
+def layer_violations(graph) -> list:
+  """(module, imported module) pairs where a layer of LAYERS imports a layer it may not."""
+  out = []
+  for module, imported in sorted(graph.items()):
+    if layer(module) in LAYERS:
+      allowed = LAYERS[layer(module)] | {layer(module)}
+      out += [(module, m) for m in sorted(imported - SHARED) if layer(m) not in allowed]
+  return out
+
+
+def test_the_simulation_imports_no_other_layer():
+  graph = module_imports(anywhere=True)
+  assert "swarmjax.sim.trial" in graph and "swarmjax.reference.numpy_sim" in graph
+  assert layer_violations(graph) == []
+
+
+def test_the_layer_check_finds_a_wrong_import():
+  graph = {"swarmjax.sim.trial": {"swarmjax.sim.world", "swarmjax.checks"},
+           "swarmjax.sim.batch": {"swarmjax.runs.schema"},
+           "swarmjax.runs.sweep": {"swarmjax.sim.batch", "swarmjax.analysis.summary"}}
+  assert layer_violations(graph) == [("swarmjax.sim.batch", "swarmjax.runs.schema")]

@@ -8,13 +8,15 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-
 from scenes import member, swarm
-from swarmjax import fused_camera, metrics
-from swarmjax.codes import Colour, N_COLOURS, State
-from swarmjax.config import Params, Physics, Setup
-from swarmjax.perception import Scene, add_camera_noise, camera, proximity
-from swarmjax.trial import World, make_scene, observe
+
+from swarmjax.sim import fused_camera, metrics
+from swarmjax.sim.codes import N_COLOURS, Colour, State
+from swarmjax.sim.params import Params
+from swarmjax.sim.perception import Scene, add_camera_noise, camera, proximity
+from swarmjax.sim.physics import Physics
+from swarmjax.sim.setup import Setup
+from swarmjax.sim.trial import World, make_scene, observe
 
 P = Params()
 R_S = P.r_sbot
@@ -185,7 +187,7 @@ def test_fused_camera_lowers_through_triton_for_the_gpu():
 def test_physics_camera_threads_reach_the_fused_kernel():
   # Physics.camera_threads is Triton's warps a program times 32, the same outputs at any count
   # (interpreted here it changes nothing); the GPU lowering carries it.
-  from swarmjax.trial import CAMERA_FUNCTIONS
+  from swarmjax.sim.trial import CAMERA_FUNCTIONS
   assert CAMERA_FUNCTIONS["fused"](Physics(camera_threads=32)).keywords == {"num_warps": 1}
   assert "num_warps = 1 : i32" in fused_camera.gpu_lowering_text(4, P, num_warps=1)
   assert Physics().camera_threads == 128

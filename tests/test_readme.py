@@ -10,7 +10,8 @@ import shlex
 
 import pytest
 
-from swarmjax import cli, storage
+from swarmjax import cli
+from swarmjax.runs import storage
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 with open(os.path.join(ROOT, "README.md")) as f:
@@ -31,7 +32,7 @@ def commands() -> list:
 
 COMMANDS = commands()
 # Folders the README shows with a problem that `check` must find (tests/test_check.py names it).
-CHECK_FINDS_A_PROBLEM = {"results/sweep-v2-no-margin"}
+CHECK_FINDS_A_PROBLEM = set()
 
 
 def test_the_readme_has_the_commands_this_test_expects():

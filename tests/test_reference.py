@@ -3,12 +3,12 @@ from the same start and with the same decision draws."""
 
 import numpy as np
 import pytest
+from conftest import NOISE_FREE_PAIRS, NOISE_FREE_SEEDS, NOISE_FREE_STEPS, noise_free_run
 
 import swarmjax as sj
-from conftest import NOISE_FREE_PAIRS, NOISE_FREE_SEEDS, NOISE_FREE_STEPS, noise_free_run
-from swarmjax.codes import Colour, State
 from swarmjax.reference import ReferenceTrial
-from swarmjax.trial import decision_draws
+from swarmjax.sim.codes import Colour, State
+from swarmjax.sim.trial import decision_draws
 
 # Positions: MJX computes in float32, MuJoCo C in float64; contacts turn rounding into offsets of
 # a few tenths of a millimetre (0.55 mm seen over these scenes), which free motion carries along.

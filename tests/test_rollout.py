@@ -7,11 +7,11 @@ import jax
 import numpy as np
 import pandas as pd
 import pytest
-
-import swarmjax as sj
 from chains import bends, tail_rotation
 from conftest import N_EMERGENT, noise_free_run, swarm_inputs, swarm_run
-from swarmjax.codes import SUCCESSOR, Colour, State
+
+import swarmjax as sj
+from swarmjax.sim.codes import SUCCESSOR, Colour, State
 
 FE, BE = State.FORWARD_EXPLORER, State.BACKWARD_EXPLORER
 CL, CNL = State.CHAIN_LAST, State.CHAIN_NOT_LAST

@@ -8,9 +8,9 @@ import shutil
 import pandas as pd
 import pytest
 
-from swarmjax import schema
-from swarmjax.check import check_sweep
-from swarmjax.storage import read_metadata, write_parquet
+from swarmjax.analysis.check import check_sweep
+from swarmjax.runs import schema
+from swarmjax.runs.storage import read_metadata, write_parquet
 
 ROOT = os.path.join(os.path.dirname(__file__), "..")
 SMOKE = os.path.join(ROOT, "results", "smoke")

@@ -16,13 +16,14 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from swarmjax import storage, sweep
+from swarmjax.analysis.summary import summarize, wilson_interval
 from swarmjax.cli import main
-from swarmjax.config import Physics
-from swarmjax.summary import summarize, wilson_interval
-from swarmjax.design import SweepConfig
-from swarmjax.storage import read_metadata
-from swarmjax.sweep import run_sweep
+from swarmjax.runs import chunks as chunk_runner
+from swarmjax.runs import storage, sweep
+from swarmjax.runs.design import SweepConfig
+from swarmjax.runs.storage import read_metadata
+from swarmjax.runs.sweep import run_sweep
+from swarmjax.sim.physics import Physics
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 # One small setup in six chunks of 8 trials, used by the resume and sharding tests.
@@ -91,7 +92,7 @@ def test_smoke_preset_end_to_end(tmp_path):
 
 
 def test_best_pairs_ranks_by_success_then_completion_time():
-  from swarmjax.report import best_pairs
+  from swarmjax.analysis.report import best_pairs
   rows = [("a", 0.01, 0.1, 0.5, 400.0), ("a", 0.1, 0.1, 0.9, 300.0), ("a", 1.0, 0.1, 0.9, 200.0),
           ("b", 0.01, 0.1, 0.2, 900.0), ("b", 0.1, 0.1, 0.0, 1000.0)]
   summary = pd.DataFrame(rows, columns=["setup_id", "p_expl_chain", "p_chain_expl",
@@ -365,19 +366,19 @@ def test_the_strategies_of_one_scene_run_as_one_batch_and_give_the_same_tables(t
 def test_batches_hold_whole_chunks_of_a_scene_up_to_the_cap():
   plans = [("a", 10, list("ABCD"), [0, 1, 2, 3]), ("b", 10, list("EFGH"), [1, 3]),
            ("c", 10, list("IJKL"), [0, 1, 2, 3])]
-  batches = sweep._batches(plans, cap=25)
+  batches = chunk_runner.batches(plans, cap=25)
   assert [[(s, k) for s, _, _, k in b] for b in batches] == [
       [("a", 0), ("b", 1)], [("c", 0)], [("a", 1), ("b", 3)], [("c", 1)], [("a", 2), ("c", 2)],
       [("a", 3), ("c", 3)]]
   assert batches[0][1][2] == "F"  # the path of b's chunk 1
-  assert len(sweep._batches(plans, cap=5)) == 10  # a chunk past the cap runs alone
-  assert sweep._batches([("a", 10, ["A"], [])], cap=25) == []
+  assert len(chunk_runner.batches(plans, cap=5)) == 10  # a chunk past the cap runs alone
+  assert chunk_runner.batches([("a", 10, ["A"], [])], cap=25) == []
 
 
 def test_the_eta_counts_the_compiles_still_to_come():
   import io
   stream = io.StringIO()
-  bar = sweep.Progress(200, stream=stream, compiles=3)
+  bar = chunk_runner.Progress(200, stream=stream, compiles=3)
   bar.compiled(20.0)
   bar.update("a", 100, 10.0)  # 10 trials/s: 10 s of trials and 2 compiles of 20 s to come
   assert "ETA 0:00:50" in stream.getvalue()
@@ -395,8 +396,8 @@ def test_chain_formation_rows_of_the_summary_leave_the_goal_columns_empty():
 def test_an_experiment_is_one_record(tmp_path, reference, monkeypatch):
   """A toy third experiment (the tiny setup under another name) runs, checks and reports with
   no code of its own, and gives the same trials as the same setup under chain_formation."""
-  from swarmjax import design
-  from swarmjax.check import check_sweep
+  from swarmjax.analysis.check import check_sweep
+  from swarmjax.runs import design
   monkeypatch.setitem(design.EXPERIMENTS, "crowd", design.EXPERIMENTS["chain_formation"])
   config = dataclasses.replace(tiny_config(), experiments=("crowd",))
   out = str(tmp_path / "crowd")

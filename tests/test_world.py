@@ -10,8 +10,10 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from swarmjax import world
-from swarmjax.config import MAX_OVERLAP_M, Params, Physics, Setup
+from swarmjax.sim import mjx_stages, world
+from swarmjax.sim.params import Params
+from swarmjax.sim.physics import MAX_OVERLAP_M, Physics
+from swarmjax.sim.setup import Setup
 
 P, PH = Params(), Physics()
 # mjx.step, as MJX ships it
@@ -52,7 +54,7 @@ def test_the_default_solver_iterations_are_converged_at_the_default_speed():
   # so two Newton steps with one line-search step land close to what 4 + 4 iterations reach:
   # after 6 s of three robots pushing into each other and the nest at the default v_max, within
   # 0.2 mm (a tenth of the reference comparison's tolerance). (At Table 3.3's 0.075 m/s one
-  # iteration was: `benchmarks/scene_pileup.py --param v_max=0.075`, benchmarks/NOTES.md.)
+  # iteration is.)
   pose = [[0.3, 0.6, 0.0], [0.7, 0.6, np.pi], [0.5, 0.0, np.pi]]
   wheels = np.array([[1.0, 1.0], [1.0, 0.8], [0.7, 1.0]])
   few, gaps_few = drive(pose, wheels, 60)
@@ -67,9 +69,8 @@ def test_a_pileup_holds_the_bound_under_the_default_physics_and_the_first_grids(
   # Five robots in a line, 1 cm apart, drive at full speed into the nest: each contact is
   # pushed by those behind it. The first grid's physics (Physics.v1: MJX's own step, 5 substeps,
   # one Newton iteration, no margin) at its 0.075 m/s, and the default physics (4 substeps, two
-  # iterations, 3 mm margin) at the default 0.15 m/s, keep the line within the bound. Other
-  # settings (3 substeps, one iteration at 0.15 m/s, which is not converged here) are measured
-  # by benchmarks/scene_pileup.py.
+  # iterations, 3 mm margin) at the default 0.15 m/s, keep the line within the bound (one
+  # iteration at 0.15 m/s is not converged here).
   y0 = P.r_nest + P.r_sbot + 0.02
   pose = [[0.0, y0 + i * (2 * P.r_sbot + 0.01), -np.pi / 2] for i in range(5)]
   settings = {"v1": (np.full((5, 2), 0.5), Physics.v1()),
@@ -84,8 +85,8 @@ def test_a_head_on_meeting_at_full_speed_stays_within_the_bound_at_every_phase()
   # Two robots drive into each other at the default v_max: 7.5 mm closer every 25 ms substep, so
   # how deep they meet depends on the gap at their last substep apart; twelve start offsets
   # cover one substep's travel. Without a contact margin the worst phase passes the bound; the
-  # default margin of 3 mm starts the push in time (4.35 mm measured; 2 mm gave 4.98 mm, and
-  # at the 5 substeps of 20 ms before, 2 mm gave 3.66 mm: benchmarks/NOTES.md).
+  # default margin of 3 mm starts the push in time (4.35 mm measured; 2 mm give 4.98 mm, and
+  # at 5 substeps of 20 ms, 2 mm give 3.66 mm).
   offsets = np.linspace(0, 0.0075, 12, endpoint=False)
   poses = [[[0.8 - o, 0.8, 0.0], [1.2, 0.8, np.pi]] for o in offsets]
   deepest = {margin: min(drive(pose, np.ones((2, 2)), 25,
@@ -228,7 +229,7 @@ def test_the_planar_transmission_is_mjx_s():
   @jax.jit  # one compile, rather than dispatching MJX's kinematics op by op three times
   def both(pose):
     d = world.smooth.com_pos(m.model, world.smooth.kinematics(m.model, world.initial_data(m, pose)))
-    return world.planar_transmission(m.model, d), world.smooth.transmission(m.model, d)
+    return mjx_stages.planar_transmission(m.model, d), world.smooth.transmission(m.model, d)
 
   rng = np.random.default_rng(1)
   for _ in range(3):
@@ -249,7 +250,7 @@ def test_the_planar_constraint_rows_are_mjx_s():
     d = world.initial_data(m, pose).replace(qvel=qvel)
     d = world.smooth.com_pos(m.model, world.smooth.kinematics(m.model, d))
     d = world.collision_driver.collision(m.model, d)
-    return (world.planar_constraint(m.model, d)._impl,
+    return (mjx_stages.planar_constraint(m.model, d)._impl,
             world.constraint.make_constraint(m.model, d)._impl)
 
   rng = np.random.default_rng(2)
@@ -286,12 +287,13 @@ def test_the_planar_constraint_is_refused_where_it_would_be_wrong():
   robot = ('<mujoco><worldbody><body><joint type="slide" axis="1 0 0"{}/><joint type="slide" '
            'axis="0 1 0"/><joint type="hinge" axis="0 0 1"/><geom type="sphere" size="0.05" '
            'condim="1" pos="{}"/></body></worldbody></mujoco>')
-  world.check_planar_constraint(world.mujoco.MjModel.from_xml_string(robot.format("", "0 0 0")))
+  mjx_stages.check_planar_constraint(
+      world.mujoco.MjModel.from_xml_string(robot.format("", "0 0 0")))
   limited = robot.format(' limited="true" range="-1 1"', "0 0 0")
   off_centre = robot.format("", "0.02 0 0")  # its centre of mass off the hinge axis
   for xml in (limited, off_centre):
     with pytest.raises(ValueError, match="constraint='planar' needs"):
-      world.check_planar_constraint(world.mujoco.MjModel.from_xml_string(xml))
+      mjx_stages.check_planar_constraint(world.mujoco.MjModel.from_xml_string(xml))
 
 
 def test_the_unrolled_cholesky_solve_solves():
@@ -300,20 +302,20 @@ def test_the_unrolled_cholesky_solve_solves():
     a = rng.normal(size=(n, n))
     s = np.eye(n) + a @ a.T * rng.uniform(0, 50)
     b = rng.normal(size=n)
-    np.testing.assert_allclose(np.asarray(world._cholesky_solve(jnp.asarray(s), jnp.asarray(b))),
-                               np.linalg.solve(s, b), rtol=1e-4, atol=1e-5)
+    solved = mjx_stages._cholesky_solve(jnp.asarray(s), jnp.asarray(b))
+    np.testing.assert_allclose(np.asarray(solved), np.linalg.solve(s, b), rtol=1e-4, atol=1e-5)
 
 
 def test_a_mass_matrix_that_is_not_diagonal_is_refused():
   base = ('<mujoco><worldbody><body><joint type="slide" axis="1 0 0"/><joint type="hinge" '
           'axis="0 0 1"{}/><geom type="sphere" size="0.05" pos="{}"/></body></worldbody>'
           '</mujoco>')
-  world.check_diagonal_mass(world.mujoco.MjModel.from_xml_string(base.format("", "0 0 0")))
+  mjx_stages.check_diagonal_mass(world.mujoco.MjModel.from_xml_string(base.format("", "0 0 0")))
   off_axis = world.mujoco.MjModel.from_xml_string(base.format("", "0 0.1 0"))
   damped = world.mujoco.MjModel.from_xml_string(base.format(' damping="0.1"', "0 0 0"))
   for model in (off_axis, damped):
     with pytest.raises(ValueError, match="diagonal mass matrix and no joint damping"):
-      world.check_diagonal_mass(model)
+      mjx_stages.check_diagonal_mass(model)
 
 
 def test_mass_matrix_is_refused_unless_known_and_under_mjx_jax():
@@ -348,7 +350,7 @@ def _pushed_pairs_gap(physics, trials=4, steps=30):
 
 
 def test_warp_matches_jax_with_a_pool_for_the_batch_and_drops_contacts_without():
-  pytest.importorskip("warp")  # the optional `warp` extra (benchmarks/fetch_warp.sh)
+  pytest.importorskip("warp")  # the optional `warp` extra (benchmarks/device/fetch_warp.sh)
   jax_gaps = _pushed_pairs_gap(Physics(max_contacts=1))
   assert (jax_gaps > -MAX_OVERLAP_M).all()
   np.testing.assert_allclose(_pushed_pairs_gap(Physics(impl="warp", max_contacts=1,

@@ -18,9 +18,12 @@ from typing import Optional
 
 import numpy as np
 
-from swarmjax.codes import Colour, State
-from swarmjax.config import STRATEGY_TERMS, Model, Params, Physics, Setup
-from swarmjax.world import build_mjcf, nest_position, prey_position
+from swarmjax.sim.codes import Colour, State
+from swarmjax.sim.model import STRATEGY_TERMS, Model
+from swarmjax.sim.params import Params
+from swarmjax.sim.physics import Physics
+from swarmjax.sim.setup import Setup
+from swarmjax.sim.world import build_mjcf, nest_position, prey_position
 
 with contextlib.redirect_stdout(io.StringIO()):
   import mujoco

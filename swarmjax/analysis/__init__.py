@@ -1,0 +1,1 @@
+"""Analysis of finished runs: summaries, checks, reports and figures."""

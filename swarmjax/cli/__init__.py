@@ -1,0 +1,354 @@
+"""Command line: ``swarmjax sweep`` (the full grid, resumable), ``report``, ``check``,
+``compare``, ``calibrate`` and ``snapshot``. Each command parses its options into records and
+calls the library; what it does lives in the layer it belongs to."""
+
+import argparse
+import dataclasses
+import os
+import sys
+
+from swarmjax import __version__ as VERSION
+from swarmjax.checks import count
+from swarmjax.cli.values import parse_list, parse_overrides, parse_seeds, physics_overrides
+from swarmjax.runs.design import PRESETS
+from swarmjax.runs.storage import require_writable_folder
+from swarmjax.sim.model import CHOICES, STRATEGIES, Model
+from swarmjax.sim.params import GRID_PROBABILITIES, Params
+from swarmjax.sim.physics import Physics
+
+CALIBRATION_SETS = ("defaults", "compare", "sensitivity", "sensitivity-defaults")
+
+
+
+def defaults_epilog() -> str:
+  params = ", ".join(f"{f.name}={getattr(Params(), f.name)}"
+                     for f in dataclasses.fields(Params))
+  physics = ", ".join(f"{f.name}={getattr(Physics(), f.name)}"
+                      for f in dataclasses.fields(Physics))
+  model = "; ".join(f"{name}={getattr(Model(), name)} (one of {', '.join(choices)})"
+                    for name, choices in CHOICES.items())
+  smoke = ", ".join(f"{k}={v}" for k, v in PRESETS["smoke"].items())
+  return (f"model parameters (--param NAME=VALUE): {params}\n\n"
+          f"model readings where the thesis is open (--model NAME=VALUE; docs/model.md): "
+          f"{model}\n\n"
+          f"physics settings (--physics NAME=VALUE): {physics}\n\n"
+          f"--preset smoke: {smoke}")
+
+
+def build_parser() -> argparse.ArgumentParser:
+  parser = argparse.ArgumentParser(prog="swarmjax", description=__doc__)
+  parser.add_argument("--version", action="version", version=f"swarmjax {VERSION}")
+  sub = parser.add_subparsers(dest="command", required=True)
+  from swarmjax.runs.design import SweepConfig
+  full = SweepConfig()  # the full grid the help texts quote
+
+  sweep = sub.add_parser(
+      "sweep", help="run (or resume) the probability-grid sweep",
+      formatter_class=argparse.RawDescriptionHelpFormatter, epilog=defaults_epilog(),
+      description="Runs every selected setup over the probability grid and seed list. With no "
+      "options: the thesis's full design, 24 setups x 10 x 10 pairs x 100 seeds, 10,000 steps.")
+  sweep.add_argument("--experiment", type=parse_list(str, "--experiment"),
+                     help="experiments, comma-separated, of chain_formation, goal_search "
+                     f"(default: {','.join(full.experiments)})")
+  sweep.add_argument("--strategy", type=parse_list(str, "--strategy"),
+                     help=f"strategies (default: {','.join(full.strategies)})")
+  sweep.add_argument("--robots", type=parse_list(int, "--robots"),
+                     help="chain-formation group sizes (default: "
+                     f"{','.join(map(str, full.robots))}; goal search uses {full.goal_robots})")
+  sweep.add_argument("--prey-distance", type=parse_list(float, "--prey-distance"),
+                     help="goal-search prey distances, cm from the nest's edge to the prey's "
+                     f"edge (default: {','.join(map(str, full.prey_distances_cm))}: the thesis's "
+                     "labels, which stand for its formula values n*d_chain + (n-1)*r_sbot + "
+                     "d_camera, n = 3..8; any other value is taken literally)")
+  sweep.add_argument("--seeds", type=parse_seeds,
+                     help=f"seed list, e.g. 0-99 or 0,5,7-9 (default: 0-{len(full.seeds) - 1})")
+  sweep.add_argument("--steps", type=int,
+                     help=f"control steps per trial, 0.1 s each (default: {full.steps})")
+  sweep.add_argument("--grid", type=parse_list(float, "--grid"),
+                     help="probabilities for both axes (default: "
+                     f"{','.join(map(str, full.grid))})")
+  sweep.add_argument("--preset", help=f"start from a named subset: {', '.join(PRESETS)} "
+                     "(default: none, the full grid)")
+  sweep.add_argument("--out", default=os.path.join("results", "sweep"),
+                     help="output folder (default: %(default)s)")
+  sweep.add_argument("--chunk", type=int, help="trials per compiled batch, which holds whole "
+                     "chunks of the setups of one scene (default: sized to the device's memory, "
+                     "at most 32,768 a GPU and 128 a CPU, a multiple of the device count)")
+  sweep.add_argument("--overwrite", action="store_true",
+                     help="replace a folder that holds a sweep with another config")
+  sweep.add_argument("--param", action="append", metavar="NAME=VALUE",
+                     help="override a model parameter (repeatable; list below)")
+  sweep.add_argument("--physics", action="append", metavar="NAME=VALUE",
+                     help="override a physics setting (repeatable; list below; substeps=S "
+                     "alone sets the timestep to t_control / S)")
+  sweep.add_argument("--model", action="append", metavar="NAME=VALUE",
+                     help="choose a model reading (repeatable; list below)")
+  sweep.add_argument("--time-limit", type=float, metavar="SECONDS",
+                     help="stop cleanly between chunks before the next one would end past this "
+                          "many seconds (for wall-time-limited jobs; rerun to carry on)")
+  sweep.add_argument("--no-report", action="store_true", help="skip the figures at the end")
+  sweep.add_argument("--coordinator", metavar="HOST:PORT",
+                     help="jax.distributed coordinator, to share the sweep among several "
+                     "processes (hosts) writing to one --out (default: a single process)")
+  sweep.add_argument("--num-processes", type=int, default=1,
+                     help="processes taking part, with --coordinator (default: %(default)s)")
+  sweep.add_argument("--process-id", type=int, default=0,
+                     help="this process's index, with --coordinator (default: %(default)s)")
+  sweep.add_argument("--quiet", action="store_true", help="no progress output")
+
+  report = sub.add_parser("report", help="figures and report.md from a sweep folder's tables")
+  report.add_argument("dir", help="sweep output folder")
+
+  check = sub.add_parser("check", help="verify a finished sweep folder: every trial of its "
+                         "recorded config exactly once, values in range, summary.csv consistent")
+  check.add_argument("dir", help="sweep output folder")
+  check.add_argument("--partial", action="store_true",
+                     help="a sweep in progress: check the tables there are, count the missing")
+
+  compare = sub.add_parser(
+      "compare", help="two sweep folders setup by setup: grid means of each measure, their "
+      "difference, and the share of pairs whose cells agree within --sigmas combined SEs",
+      formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+  compare.add_argument("a", help="sweep folder A (the baseline)")
+  compare.add_argument("b", help="sweep folder B (differences are B - A)")
+  compare.add_argument("--sigmas", type=float, default=3.0, help="agreement band in SEs")
+  compare.add_argument("--out", help="also write the table here (CSV)")
+
+  cal = sub.add_parser(
+      "calibrate", formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+      help="chain formation at reduced size for model variants, scored against the thesis",
+      description="Runs the chain-formation design (strategies x robot counts x grid x seeds) "
+      "for a set of model variants in one compiled batch per robot count, and scores each "
+      "variant claim by claim (C1-C7, D1-D8) against what the thesis reports; B1 (an explorer's "
+      "circle around the nest) and B2 (a lone chain of three turning) from scripted scenes. "
+      "Resumable; docs/calibration.md.")
+  cal.add_argument("--variants", default="defaults", choices=sorted(CALIBRATION_SETS),
+                   help="defaults: the current model; compare: the first grid's model (v1) and "
+                   "the current one; sensitivity: v1 and every option changed one at a time; "
+                   "sensitivity-defaults: the same around the current model")
+  cal.add_argument("--vary", action="append", metavar="NAME=VALUE[+NAME=VALUE...]",
+                   help="add, beside the set, its first variant with this reading (--model "
+                   "names) or parameter (--param names) changed; several joined by + make one "
+                   "variant that changes them together (repeatable: one variant each)")
+  cal.add_argument("--vary-only", action="store_true",
+                   help="run and score only the --vary variants, not the set they are varied "
+                   "from (its first variant stays their base): a reading whose base has been "
+                   "scored before, at the device time of the reading alone")
+  cal.add_argument("--physics", action="append", metavar="NAME=VALUE",
+                   help="a physics setting for every variant of the run (repeatable; "
+                   "substeps=S alone sets the timestep to t_control / S); "
+                   "defaults: " + ", ".join(f"{f.name}={getattr(Physics(), f.name)}"
+                                            for f in dataclasses.fields(Physics)))
+  cal.add_argument("--seeds", type=parse_seeds, default="0-19", help="seeds per cell")
+  cal.add_argument("--steps", type=int, default=10_000, help="control steps per trial")
+  cal.add_argument("--robots", type=parse_list(int, "--robots"), default="5,10",
+                   help="group sizes (the claims compare 5 and 10)")
+  cal.add_argument("--grid", type=parse_list(float, "--grid"),
+                   default=",".join(map(str, GRID_PROBABILITIES)),
+                   help="probabilities for both axes")
+  cal.add_argument("--measure", default="any_lit", choices=("any_lit", "connected"),
+                   help="distance of the D claims: farthest lit member (the thesis's 'farthest "
+                   "member of a chain'), or farthest member linked to the nest")
+  cal.add_argument("--b1-seeds", type=int, default=8, help="seeds of the B1 scene (B2: 2)")
+  cal.add_argument("--goal-seeds", type=int, default=0,
+                   help="beside the score, goal search for every variant (static 180 cm, aligning "
+                   "225 cm, moving 270 cm; 10 robots; a 4 x 4 sub-grid) with this many seeds a "
+                   "cell, into goal.md (0: none)")
+  cal.add_argument("--goal-only", action="store_true",
+                   help="run only the goal-search check of --goal-seeds (no chain formation, no "
+                   "score)")
+  cal.add_argument("--chunk", type=int, help="trials per compiled batch (default: sized to the "
+                   "device's memory)")
+  cal.add_argument("--out", help="output folder (default: results/calibration/<variants>)")
+  cal.add_argument("--from-sweep", metavar="SWEEP_DIR",
+                   help="run nothing but the B1 and B2 scenes: score the chain-formation tables "
+                   "of a sweep folder (results/sweep, say) as one variant, at the parameters its "
+                   "manifest recorded (default --out: results/calibration/<its name>)")
+  cal.add_argument("--score-only", action="store_true",
+                   help="run nothing: score the variants whose chunks in --out cover every robot "
+                   "count (an interrupted run, say), with B1 measured at the parameters the folder "
+                   "recorded")
+
+  snap = sub.add_parser("snapshot", help="top-down pictures of one trial (PNG)",
+                        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+  snap.add_argument("--strategy", default="moving", choices=STRATEGIES,
+                    help="chain strategy")
+  snap.add_argument("--robots", type=int, default=5, help="group size")
+  snap.add_argument("--prey-distance", type=float, default=None,
+                    help="cm from the nest's edge to the prey's edge (none: no prey)")
+  snap.add_argument("--steps", type=int, default=3000, help="control steps, 0.1 s each")
+  snap.add_argument("--seed", type=int, default=0, help="seed of the placement and every draw")
+  snap.add_argument("--p-expl-chain", type=float, default=0.01, help="P expl->chain")
+  snap.add_argument("--p-chain-expl", type=float, default=0.001, help="P chain->expl")
+  snap.add_argument("--panels", type=int, default=5, help="snapshots, evenly spaced in time")
+  snap.add_argument("--out", default=os.path.join("results", "figures", "trial.png"),
+                    help="PNG of the panels; the diagnostics over time go beside it, "
+                    "as <name>-timeline.png")
+  return parser
+
+
+def sweep_config(args):
+  from swarmjax.runs.design import SweepConfig
+  values = {}
+  if args.preset is not None:
+    if args.preset not in PRESETS:
+      raise ValueError(f"unknown preset {args.preset!r}; choose from {', '.join(PRESETS)}")
+    values.update(PRESETS[args.preset])
+  for option, field in (("experiment", "experiments"), ("strategy", "strategies"),
+                        ("robots", "robots"), ("prey_distance", "prey_distances_cm"),
+                        ("seeds", "seeds"), ("steps", "steps"), ("grid", "grid")):
+    if getattr(args, option) is not None:
+      values[field] = getattr(args, option)
+  params = Params(**parse_overrides(args.param, Params, "param"))
+  physics = physics_overrides(args.physics, params)
+  model = Model(**parse_overrides(args.model, Model, "model"))
+  return SweepConfig(params=params, physics=physics, model=model, **values)
+
+
+def start_distributed(args) -> None:
+  """Joins a jax.distributed job when --coordinator is given (before any computation)."""
+  if args.coordinator is None:
+    if args.num_processes != 1 or args.process_id != 0:
+      raise ValueError("--num-processes and --process-id need --coordinator")
+    return
+  if args.num_processes < 1 or not 0 <= args.process_id < args.num_processes:
+    raise ValueError(f"--process-id must lie in [0, {args.num_processes}) and --num-processes "
+                     "must be >= 1")
+  import jax
+  jax.distributed.initialize(coordinator_address=args.coordinator,
+                             num_processes=args.num_processes, process_id=args.process_id)
+
+
+CACHE_DIR = os.path.join(os.path.expanduser("~"), ".cache", "swarmjax", "jax")
+
+
+def use_compilation_cache() -> None:
+  """Keeps compiled programs on disk (JAX's persistent cache, in CACHE_DIR unless
+  JAX_COMPILATION_CACHE_DIR names another), so a second run of a command skips its compiles;
+  SWARMJAX_NO_CACHE=1 turns it off."""
+  if os.environ.get("SWARMJAX_NO_CACHE") or os.environ.get("JAX_COMPILATION_CACHE_DIR"):
+    return
+  import jax
+  jax.config.update("jax_compilation_cache_dir", CACHE_DIR)
+
+
+def main(argv=None) -> int:
+  parser = build_parser()
+  args = parser.parse_args(argv)
+  if args.command in ("sweep", "calibrate", "snapshot"):
+    use_compilation_cache()
+  try:
+    if args.command == "sweep":
+      from swarmjax.runs.sweep import run_sweep
+      config = sweep_config(args)
+      start_distributed(args)
+      run_sweep(config, args.out, overwrite=args.overwrite, chunk=args.chunk,
+                progress=not args.quiet, report=not args.no_report, time_limit=args.time_limit)
+      if os.path.exists(os.path.join(args.out, "summary.csv")):
+        print(f"tables and figures in {args.out}")
+      else:
+        print(f"unfinished: rerun the same command to carry on ({args.out})")
+    elif args.command == "report":
+      from swarmjax.analysis.report import write_report
+      if not os.path.isdir(args.dir):
+        raise ValueError(f"{args.dir!r} is not a folder")
+      print(write_report(args.dir))
+    elif args.command == "check":
+      return check(args.dir, args.partial)
+    elif args.command == "compare":
+      compare(args)
+    elif args.command == "snapshot":
+      snapshot(args)
+    elif args.command == "calibrate":
+      calibrate(args)
+  except ValueError as error:
+    print(f"swarmjax {args.command}: error: {error}", file=sys.stderr)
+    return 2
+  except KeyboardInterrupt:
+    print(f"swarmjax {args.command}: stopped at once; what was finished is kept; run the same "
+          "command again to carry on", file=sys.stderr)
+    return 130
+  return 0
+
+
+def check(out_dir: str, partial: bool = False) -> int:
+  """Prints what ``swarmjax.analysis.check.check_sweep`` found; 0 when sound, 1 otherwise."""
+  from swarmjax.analysis.check import check_sweep
+  if not os.path.isdir(out_dir):
+    raise ValueError(f"{out_dir!r} is not a folder")
+  found = check_sweep(out_dir, partial)
+  for problem in found.problems:
+    print(f"problem: {problem}")
+  verdict = "ok" if found.ok else count(len(found.problems), "problem")
+  print(f"{verdict}: {found.n_trials:,} trials in {found.n_setups} setup tables, "
+        f"{found.n_nan} with NaN ({out_dir})")
+  if partial:
+    print(f"{count(found.n_missing, 'setup table')} not run yet")
+  if found.n_setups:
+    print(f"ran on {', '.join(sorted(found.devices))}; commits {', '.join(sorted(found.commits))}; "
+          f"compile {found.compile_s:.0f} s + run {found.run_s:.0f} s "
+          f"({found.n_trials / max(found.run_s, 1e-9):.1f} trials/s while running)")
+  return 0 if found.ok else 1
+
+
+def compare(args) -> None:
+  """Prints (and with --out writes) summary.compare_grids of two sweep folders."""
+  from swarmjax.analysis.summary import compare_grids
+  from swarmjax.runs.storage import read_trials
+  for folder in (args.a, args.b):
+    if not os.path.isdir(folder):
+      raise ValueError(f"{folder!r} is not a folder")
+  if args.sigmas <= 0:
+    raise ValueError(f"--sigmas must be > 0, got {args.sigmas}")
+  table = compare_grids(read_trials(args.a), read_trials(args.b), args.sigmas)
+  if table.empty:
+    raise ValueError(f"{args.a!r} and {args.b!r} share no setup")
+  if args.out:
+    table.to_csv(args.out, index=False)
+  print(f"B = {args.b} against A = {args.a}; difference B - A of the grid means (SE); "
+        f"'within': share of pairs whose cells differ by at most {args.sigmas:g} SE\n")
+  print("| setup | measure | A | B | difference | within |")
+  print("|---|---|---|---|---|---|")
+  for r in table.itertuples():
+    print(f"| {r.setup_id} | {r.label} | {r.mean_a:.4g} | {r.mean_b:.4g} | "
+          f"{r.difference:+.3g} ({r.se:.2g}) | {r.within:.0%} of {r.pairs} |")
+
+
+def calibrate(args):
+  from swarmjax.calibration.command import calibrate as run
+  return run(args)
+
+
+def snapshot(args):
+  import jax
+  import numpy as np
+
+  import swarmjax as sj
+  from swarmjax.analysis import plot
+  if args.prey_distance is not None and not args.prey_distance > 0:
+    raise ValueError(f"--prey-distance {args.prey_distance:g} cm: the prey must lie outside the "
+                     "nest (nest edge to prey edge > 0 cm)")
+  prey = None if args.prey_distance is None else args.prey_distance / 100
+  setup = sj.Setup(args.robots, args.strategy, prey)
+  if args.panels < 1:
+    raise ValueError("--panels must be >= 1")
+  if not args.out.lower().endswith(".png"):
+    raise ValueError(f"--out {args.out!r}: the picture is a PNG file, name it *.png")
+  require_writable_folder(os.path.dirname(os.path.abspath(args.out)), "--out's folder")
+  outcome, trace = sj.run_batch(setup, [args.seed], args.p_expl_chain, args.p_chain_expl,
+                                args.steps, record=True)
+  one = jax.tree_util.tree_map(lambda x: x[0], trace)
+  steps = np.linspace(0, args.steps - 1, args.panels).round().astype(int)
+  os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
+  title = (f"{args.strategy}, {args.robots} robots, seed {args.seed}, P expl->chain "
+           f"{args.p_expl_chain}, P chain->expl {args.p_chain_expl}")
+  plot.snapshots(one, setup, sj.Params(), steps, args.out, title)
+  timeline = args.out[:-len(".png")] + "-timeline.png"
+  plot.timeline(one, sj.Params(), timeline, title)
+  print(f"{args.out} and {timeline}: chains {int(outcome.n_chains[0])}, "
+        f"longest {int(outcome.chain_length[0])} "
+        f"members, max distance {float(outcome.max_distance[0]):.2f} m")
+
+
+if __name__ == "__main__":
+  sys.exit(main())

@@ -1,0 +1,1 @@
+"""Runs: experiment designs, the folder format, the one chunk runner, the sweep."""

@@ -1,0 +1,340 @@
+"""The one chunk runner: tables of trials made in resumable chunks, for the sweep and the
+calibration alike.
+
+A ``Task`` is one table to make: its trial rows (seed, probabilities, strategy and the model
+reading each row runs), the scene and parameters that shape its program, the folder its chunks go
+to and how a chunk's outcome becomes rows. ``run_tasks`` runs the chunks still missing: the
+tasks of one program (scene and parameters) share one compile and run in batches of whole
+chunks, each chunk written whole (atomically) as soon as its batch ends, so a killed run loses
+at most the batch in flight and a rerun carries on. A task's chunk size is fixed by the run that
+starts it (``plan.json``), so a resumed run cuts its trials the same way.
+"""
+
+import dataclasses
+import json
+import math
+import os
+import shutil
+import sys
+import time
+from typing import Callable, Optional
+
+import jax
+import numpy as np
+import pandas as pd
+
+from swarmjax.runs.storage import git_commit, read_metadata, write_parquet
+from swarmjax.sim.batch import compiled_batch, validate_batch
+from swarmjax.sim.knobs import knobs
+from swarmjax.sim.params import Params
+from swarmjax.sim.physics import Physics
+from swarmjax.sim.setup import Setup
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class Task:
+  """One table made in chunks.
+
+  rows: the trials in their order, with columns seed, p_expl_chain, p_chain_expl, strategy and
+  variant (a key of ``models``); setup: the scene (strategy None: its rows choose); frame: (rows,
+  outcome) -> the chunk's table; meta: JSON metadata written into every chunk (the chunk's own
+  index, timings, devices and commit are added).
+  """
+
+  name: str
+  setup: Setup
+  params: Params
+  rows: pd.DataFrame
+  models: dict
+  chunk_dir: str
+  frame: Callable
+  meta: dict = dataclasses.field(default_factory=dict)
+
+  @property
+  def program(self) -> tuple:
+    return (self.setup.scene(), self.params)
+
+
+def auto_chunk(n_robots: int, params: Params, physics: Physics, n_devices: int) -> int:
+  """Trials per compiled batch: what fits half the device memory, capped for latency and the
+  CPU. A batch holds whole chunks of the tasks of one program."""
+  device = jax.devices()[0]
+  try:
+    memory = device.memory_stats()["bytes_limit"]
+  except (AttributeError, KeyError, TypeError):
+    memory = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+  n_obj = n_robots + 2
+  per_trial = 256 * 1024  # bytes, generous
+  if physics.resolved_camera(device.platform) == "xla":  # its (rays x objects) grids
+    per_trial += 8 * n_robots * params.camera_bins * n_obj * 4
+  # On a GPU the rate grows with the batch up to 32,768 trials and no further (docs/performance.md),
+  # so the three strategies' 10,000 trials of one scene run as one batch.
+  cap = 32_768 if device.platform == "gpu" else 128
+  fit = int(0.5 * memory / per_trial)
+  per_device = max(1, min(cap, fit))
+  return per_device * n_devices
+
+
+def even_chunks(n_trials: int, max_chunk: int, multiple: int) -> int:
+  """Chunk size that splits ``n_trials`` into near-equal parts, a multiple of ``multiple``."""
+  parts = math.ceil(n_trials / max_chunk)
+  size = math.ceil(n_trials / parts)
+  return math.ceil(size / multiple) * multiple
+
+
+class Progress:
+  """One line per update: trials done, trials/s and ETA over the whole run."""
+
+  def __init__(self, total: int, stream=None, enabled: bool = True, compiles: int = 0):
+    self.total, self.done, self.enabled = total, 0, enabled
+    self.stream = sys.stderr if stream is None else stream
+    self.run_trials, self.run_seconds = 0, 0.0
+    self.compiles_left, self.compile_times = compiles, []
+
+  def skip(self, n: int):
+    self.done += n
+
+  def compiled(self, seconds: Optional[float]):
+    """A program is ready: compiled in ``seconds``, or None when an earlier one served."""
+    self.compiles_left = max(self.compiles_left - 1, 0)
+    if seconds is not None:
+      self.compile_times.append(seconds)
+
+  def update(self, label: str, n: int, seconds: float):
+    self.done += n
+    self.run_trials += n
+    self.run_seconds += seconds
+    if not self.enabled:
+      return
+    rate = self.run_trials / max(self.run_seconds, 1e-9)
+    eta = (self.total - self.done) / rate if rate > 0 else float("inf")
+    if self.compiles_left:  # the compiles still to come, at the mean of those so far
+      eta += self.compiles_left * float(np.mean(self.compile_times or [0.0]))
+    width = 30
+    filled = int(width * self.done / max(self.total, 1))
+    bar = "#" * filled + "-" * (width - filled)
+    print(f"[{bar}] {self.done}/{self.total} trials  {rate:8.1f} trials/s  "
+          f"ETA {_clock(eta)}  ({label})", file=self.stream, flush=True)
+
+  def note(self, text: str):
+    if self.enabled:
+      print(text, file=self.stream, flush=True)
+
+
+def _clock(seconds: float) -> str:
+  if not math.isfinite(seconds):
+    return "--:--:--"
+  seconds = int(round(seconds))
+  return f"{seconds // 3600:d}:{seconds // 60 % 60:02d}:{seconds % 60:02d}"
+
+
+class Deadline:
+  """Stops a run between batches once the next one would end past ``limit`` seconds after the
+  start, judging by the last batch's run time and, before a program's first batch, its compile
+  time as well (``None``: no limit)."""
+
+  def __init__(self, limit: Optional[float]):
+    self.limit, self.start = limit, time.monotonic()
+    self.last_run, self.last_compile = 0.0, 0.0
+    self.reached = False
+    self.interrupted = False  # Ctrl-C: stop before the next batch
+
+  def allows(self, needs_compile: bool) -> bool:
+    if self.interrupted:
+      return False
+    if self.limit is None:
+      return True
+    expected = self.last_run + (self.last_compile if needs_compile else 0.0)
+    self.reached = time.monotonic() - self.start + expected > self.limit
+    return not self.reached
+
+
+def chunk_plan(chunk_dir: str, size: int) -> int:
+  """The chunk size of a task, fixed by whichever process (or run) starts it first, so that
+  resumed runs and other processes cut the trials the same way. The plan is written beside its
+  path and hard-linked into place, so another process sees it whole or not at all."""
+  path = os.path.join(chunk_dir, "plan.json")
+  tmp = f"{path}.tmp-{os.getpid()}"
+  with open(tmp, "w") as f:
+    json.dump({"chunk": size}, f)
+  try:
+    os.link(tmp, path)  # fails if the plan exists: the first process's plan stands
+  except FileExistsError:
+    with open(path) as f:
+      return int(json.load(f)["chunk"])
+  finally:
+    os.remove(tmp)
+  return size
+
+
+def planned_size(chunk_dir: str) -> Optional[int]:
+  """The chunk size a task's plan fixed, or None before any run started it."""
+  path = os.path.join(chunk_dir, "plan.json")
+  if not os.path.exists(path):
+    return None
+  with open(path) as f:
+    return int(json.load(f)["chunk"])
+
+
+def chunk_paths(chunk_dir: str, n_trials: int, size: int) -> list:
+  return [os.path.join(chunk_dir, f"{k:05d}.parquet") for k in range(math.ceil(n_trials / size))]
+
+
+def program_groups(tasks) -> list:
+  """The tasks of one program (scene and parameters) together, each group in the order of its
+  first task."""
+  groups = {}
+  for task in tasks:
+    groups.setdefault(task.program, []).append(task)
+  return list(groups.values())
+
+
+def batches(plans, cap: int) -> list:
+  """Lists of (task, size, path, k): the chunks still to run of a program's tasks, packed into
+  batches of at most ``cap`` trials (a chunk bigger than ``cap`` runs alone): round r takes the
+  r-th chunk still to run of each task. ``plans``: (task, chunk size, chunk paths, chunk
+  indices to run) a task."""
+  out = []
+  for r in range(max((len(todo) for *_, todo in plans), default=0)):
+    batch, total = [], 0
+    for task, size, paths, todo in plans:
+      if r >= len(todo):
+        continue
+      if batch and total + size > cap:
+        out.append(batch)
+        batch, total = [], 0
+      batch.append((task, size, paths[todo[r]], todo[r]))
+      total += size
+    out.append(batch)
+  return out
+
+
+# Compiled programs of this process by program, physics, horizon, batch size and devices.
+_EXECUTABLES = {}
+
+
+def run_tasks(tasks, physics: Physics, steps: int, bar: Progress, deadline: Deadline,
+              chunk: Optional[int] = None, process: int = 0, n_processes: int = 1) -> dict:
+  """Runs the chunks of ``tasks`` that this process owns (chunk k with k % n_processes ==
+  process) and lacks, program by program. Returns timings per task name (chunk size, compile and
+  run seconds, a batch's shared by its trials); stops between batches where ``deadline`` says."""
+  devices = jax.local_devices()
+  mesh = jax.sharding.Mesh(np.array(devices), ("trials",))
+  shard = jax.sharding.NamedSharding(mesh, jax.sharding.PartitionSpec("trials"))
+  replicate = jax.sharding.NamedSharding(mesh, jax.sharding.PartitionSpec())
+  timings = {}
+  for group in program_groups(tasks):
+    timings.update(_run_program(group, physics, steps, chunk, devices, shard, replicate, bar,
+                                deadline, process, n_processes))
+    if deadline.interrupted or deadline.reached:
+      break
+  return timings
+
+
+def _run_program(tasks, physics, steps, chunk, devices, shard, replicate, bar, deadline,
+                 process, n_processes) -> dict:
+  setup, params = tasks[0].program
+  n_dev = len(devices)
+  cap = chunk or auto_chunk(setup.n_robots, params, physics, n_dev)
+  plans, timings = [], {}
+  for task in tasks:
+    os.makedirs(task.chunk_dir, exist_ok=True)
+    n_trials = len(task.rows)
+    size = chunk_plan(task.chunk_dir, even_chunks(n_trials, cap, n_dev))
+    if size % n_dev:
+      raise ValueError(f"{task.name} was started with chunks of {size} trials, which {n_dev} "
+                       "devices cannot share evenly; resume it on a device count that divides it")
+    paths = chunk_paths(task.chunk_dir, n_trials, size)
+    mine = [k for k in range(len(paths)) if k % n_processes == process]
+    todo = [k for k in mine if not os.path.exists(paths[k])]
+    if n_processes == 1:
+      bar.skip(sum(min(size, n_trials - k * size) for k in mine if k not in todo))
+    else:
+      bar.total += sum(min(size, n_trials - k * size) for k in todo)
+    plans.append((task, size, paths, todo))
+    timings[task.name] = {"chunk": size, "compile_s": 0.0, "run_s": 0.0}
+  packed, started = batches(plans, cap), set()
+  if packed:
+    commit = git_commit()
+    mjx_model, fn = compiled_batch(setup, params, physics, int(steps))
+    mjx_model = jax.device_put(mjx_model, replicate)
+  for batch in packed:
+    total = sum(size for _, size, _, _ in batch)
+    key = (setup.scene(), params, physics, int(steps), total, tuple(devices))
+    compiled = _EXECUTABLES.get(key)
+    if not deadline.allows(needs_compile=compiled is None):
+      return timings
+    rows = [task.rows.iloc[k * size:(k + 1) * size] for task, size, _, k in batch]
+    padded = pd.concat([r if len(r) == size else pd.concat([r, r.iloc[[-1] * (size - len(r))]])
+                        for r, (_, size, _, _) in zip(rows, batch)])
+    models = [m for (task, size, _, _), r in zip(batch, rows)
+              for m in _models(task, r, size)]
+    seeds, p_ec, p_ce = validate_batch(setup, params, padded["seed"].to_numpy(),
+                                       padded["p_expl_chain"].to_numpy(),
+                                       padded["p_chain_expl"].to_numpy(), steps)
+    args = [jax.device_put(x, shard) for x in
+            (seeds, knobs(list(padded["strategy"]), models, p_ec, p_ce))]
+    first = [task.name for task, *_ in batch if task.name not in started]
+    started.update(first)
+    compile_s = 0.0
+    if compiled is None:
+      t0 = time.perf_counter()
+      compiled = _EXECUTABLES[key] = fn.lower(mjx_model, *args).compile()
+      compile_s = deadline.last_compile = time.perf_counter() - t0
+      bar.compiled(compile_s)
+      bar.note(f"compiled {' + '.join(task.name for task, *_ in batch)} in {compile_s:.1f} s "
+               f"(batches of {total} trials)")
+    else:
+      if batch is packed[0]:
+        bar.compiled(None)
+      if first:
+        bar.note(f"{' + '.join(first)} run(s) the program compiled for its scene already")
+    t0 = time.perf_counter()
+    outcome, _ = compiled(mjx_model, *args)
+    outcome = jax.tree_util.tree_map(np.asarray, outcome)
+    seconds = deadline.last_run = time.perf_counter() - t0
+    start = 0
+    for (task, size, path, k), part in zip(batch, rows):
+      share = size / total
+      mine = jax.tree_util.tree_map(lambda x: x[start:start + len(part)], outcome)
+      start += size
+      timing = timings[task.name]
+      timing["compile_s"] += compile_s * share
+      timing["run_s"] += seconds * share
+      write_parquet(task.frame(part, mine), path, {
+          **task.meta, "chunk": k, "compile_s": compile_s * share, "run_s": seconds * share,
+          "devices": [f"{n_dev} x {devices[0].device_kind}"], "commits": [commit]})
+      bar.update(task.name, len(part), seconds * share)
+  return timings
+
+
+def _models(task: Task, rows: pd.DataFrame, size: int) -> list:
+  """The model reading of each of a chunk's ``size`` trials (its rows, then the padding)."""
+  names = list(rows["variant"]) + [rows["variant"].iloc[-1]] * (size - len(rows))
+  return [task.models[name] for name in names]
+
+
+def chunks_done(task: Task) -> Optional[list]:
+  """The paths of all of a task's chunks once every one exists, else None."""
+  size = planned_size(task.chunk_dir)
+  if size is None:
+    return None
+  paths = chunk_paths(task.chunk_dir, len(task.rows), size)
+  return paths if all(os.path.exists(p) for p in paths) else None
+
+
+def read_chunks(paths) -> tuple:
+  """(the chunks' rows as one frame, their metadata) of a task's finished chunks."""
+  return (pd.concat([pd.read_parquet(p) for p in paths], ignore_index=True),
+          [read_metadata(p) for p in paths])
+
+
+def remove_chunks(chunk_dir: str) -> None:
+  """Removes a task's chunk folder, and its parent once no other task is in progress there."""
+  if not os.path.isdir(chunk_dir):
+    return
+  shutil.rmtree(chunk_dir, ignore_errors=True)
+  try:
+    os.rmdir(os.path.dirname(chunk_dir))
+  except OSError:
+    pass  # other tasks still in progress

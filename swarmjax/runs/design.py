@@ -1,0 +1,190 @@
+"""The design of the experiments: which setups a sweep runs, over which grid and seeds.
+
+An experiment is a record of ``EXPERIMENTS``: how its setups follow from a ``SweepConfig``, the
+column that tells them apart, the measures its figures show, what makes a cell best, and the
+columns of its best-pairs table. Adding an experiment is adding a record (README, "How to add a
+strategy, a model reading or an experiment"); the runner, the storage, ``check`` and ``report``
+read the records.
+"""
+
+import dataclasses
+import json
+import math
+from typing import Callable, Optional
+
+import numpy as np
+import pandas as pd
+
+from swarmjax.checks import check_probabilities, require
+from swarmjax.runs.records import as_recorded
+from swarmjax.sim.model import STRATEGIES, Model
+from swarmjax.sim.params import GOAL_SEARCH_LABELS_CM, GRID_PROBABILITIES, Params
+from swarmjax.sim.physics import Physics
+from swarmjax.sim.setup import Setup, setup_id
+
+
+@dataclasses.dataclass(frozen=True)
+class Experiment:
+  """One experiment of the design.
+
+  Its name is its key in EXPERIMENTS. specs: (SweepConfig, name) -> its SetupSpecs; has_prey:
+  whether its setups hold a prey (success and completion time mean something); axis: the trial
+  column that tells its setups of one strategy apart, and axis_title its panel title (a format
+  string of the value); measures: (column, label) of the per-trial measures its figures map;
+  best_by: (summary column, ascending) sort keys, best cell first; best_table: (header, format
+  string of a summary row ``r``) columns of its best-pairs table; figures and tables: names of
+  the extra figures and tables of ``swarmjax.analysis.report`` it gets.
+  """
+
+  specs: Callable
+  has_prey: bool
+  axis: str
+  axis_title: str
+  measures: tuple
+  best_by: tuple
+  best_table: tuple
+  figures: tuple = ()
+  tables: tuple = ()
+
+
+@dataclasses.dataclass(frozen=True)
+class SetupSpec:
+  """A setup with its experiment and labels."""
+
+  experiment: str
+  strategy: str
+  n_robots: int
+  prey_label_cm: Optional[float] = None  # goal search: thesis label or plain cm
+  prey_distance_m: Optional[float] = None
+
+  @property
+  def setup_id(self) -> str:
+    return setup_id(self.experiment, self.strategy, self.n_robots, self.prey_label_cm)
+
+  def setup(self) -> Setup:
+    return Setup(self.n_robots, self.strategy, self.prey_distance_m)
+
+
+def _chain_formation_specs(config, name: str) -> list:
+  return [SetupSpec(name, s, int(n)) for s in config.strategies for n in config.robots]
+
+
+def _goal_search_specs(config, name: str) -> list:
+  return [SetupSpec(name, s, int(config.goal_robots), d,
+                    config.params.prey_distance_for_label(d))
+          for s in config.strategies for d in config.prey_distances_cm]
+
+
+EXPERIMENTS = {
+    "chain_formation": Experiment(
+        _chain_formation_specs, has_prey=False, axis="n_robots",
+        axis_title="{:.0f} robots",
+        measures=(("n_chains", "number of chains"),
+                  ("max_distance_m", "max distance from the nest (m)")),
+        best_by=(("max_distance_m_mean", False), ("n_chains_mean", False)),
+        best_table=(("max distance (m)",
+                     "{r.max_distance_m_mean:.2f} +- {r.max_distance_m_sd:.2f}"),
+                    ("chains", "{r.n_chains_mean:.2f} +- {r.n_chains_sd:.2f}"))),
+    "goal_search": Experiment(
+        _goal_search_specs, has_prey=True, axis="prey_distance_cm",
+        axis_title="prey {:g} cm",
+        measures=(("success", "success rate"), ("completion_time_s", "completion time (s)")),
+        best_by=(("success_rate", False), ("completion_time_s_mean", True)),
+        best_table=(("success (95% interval)",
+                     "{r.success_rate:.2f} ({r.success_low95:.2f}-{r.success_high95:.2f})"),
+                    ("completion time (s)",
+                     "{r.completion_time_s_mean:.0f} +- {r.completion_time_s_sd:.0f}")),
+        figures=("distance", "over_time"), tables=("held_out",)),
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class SweepConfig:
+  """What a sweep runs. Defaults: every experiment of the thesis (24 setups x 10,000 trials)."""
+
+  experiments: tuple = tuple(EXPERIMENTS)
+  strategies: tuple = STRATEGIES
+  robots: tuple = (5, 10)  # chain formation group sizes
+  goal_robots: int = 10  # goal search group size
+  prey_distances_cm: tuple = GOAL_SEARCH_LABELS_CM
+  seeds: tuple = tuple(range(100))
+  steps: int = 10_000
+  grid: tuple = GRID_PROBABILITIES
+  params: Params = Params()
+  physics: Physics = Physics()
+  model: Model = Model()
+
+  def __post_init__(self):
+    for name in ("experiments", "strategies", "robots", "prey_distances_cm", "seeds", "grid"):
+      object.__setattr__(self, name, tuple(getattr(self, name)))
+    _require(self.experiments, "no experiment selected")
+    for e in self.experiments:
+      _require(e in EXPERIMENTS, f"unknown experiment {e!r}; choose from {', '.join(EXPERIMENTS)}")
+    for s in self.strategies:
+      _require(s in STRATEGIES,
+               f"unknown strategy {s!r}; choose from {', '.join(STRATEGIES)}")
+    _require(self.strategies, "no strategy selected")
+    for n in (*self.robots, self.goal_robots):
+      _require(isinstance(n, (int, np.integer)) and not isinstance(n, bool) and n >= 1,
+               f"robot counts must be integers >= 1, got {n!r}")
+    for d in self.prey_distances_cm:
+      _require(math.isfinite(d) and d > 0,
+               f"prey distance {d} cm: the prey must lie outside the nest (nest edge to prey "
+               "edge > 0)")
+    _require(self.seeds, "no seeds selected")
+    for s in self.seeds:
+      _require(isinstance(s, (int, np.integer)) and not isinstance(s, bool) and 0 <= s < 2**31,
+               f"seeds must be integers in [0, 2**31), got {s!r}")
+    _require(len(set(self.seeds)) == len(self.seeds), "seeds must not repeat")
+    _require(isinstance(self.steps, (int, np.integer)) and not isinstance(self.steps, bool)
+             and self.steps >= 1, f"steps must be an integer >= 1, got {self.steps!r}")
+    _require(self.grid, "empty probability grid")
+    check_probabilities("grid probabilities", self.grid)
+    _require(len(set(self.grid)) == len(self.grid), "grid probabilities must not repeat")
+    self.physics.check(self.params)
+    for spec in self.setups():
+      spec.setup().check(self.params)
+
+  def setups(self) -> list:
+    """The SetupSpecs of the selected experiments, in the registry's order."""
+    return [spec for name, e in EXPERIMENTS.items() if name in self.experiments
+            for spec in e.specs(self, name)]
+
+  def trials(self) -> pd.DataFrame:
+    """Canonical trial order of every setup: p_expl_chain, then p_chain_expl, then seed."""
+    grid = np.asarray(self.grid, float)
+    seeds = np.asarray(self.seeds, np.int64)
+    p_ec, p_ce, seed = np.meshgrid(grid, grid, seeds, indexing="ij")
+    return pd.DataFrame({"p_expl_chain": p_ec.ravel(), "p_chain_expl": p_ce.ravel(),
+                         "seed": seed.ravel()})
+
+  def to_json(self) -> dict:
+    d = dataclasses.asdict(self)
+    d["params"] = dataclasses.asdict(self.params)
+    d["physics"] = dataclasses.asdict(self.physics)
+    d["model"] = dataclasses.asdict(self.model)
+    return json.loads(json.dumps(d))  # tuples -> lists, as read back
+
+  @classmethod
+  def from_json(cls, d: dict) -> "SweepConfig":
+    d = dict(d)
+    physics = dict(d.pop("physics"))
+    physics = {k: tuple(v) if isinstance(v, list) else v for k, v in physics.items()}
+    # Configs recorded before the model's readings were options used the first grid's; fields
+    # a config predates read as the code that wrote it ran (config.as_recorded).
+    model = Model(**as_recorded(Model, d.pop("model", dataclasses.asdict(Model.v1()))))
+    physics = Physics(**as_recorded(Physics, physics))
+    return cls(params=Params(**d.pop("params")), physics=physics, model=model,
+               **{k: tuple(v) if isinstance(v, list) else v for k, v in d.items()})
+
+
+
+_require = require
+
+
+# Named subsets of the design (``swarmjax sweep --preset``): SweepConfig fields.
+PRESETS = {
+    # A small subset that writes every kind of file in about a minute on 2 CPU cores.
+    "smoke": dict(strategies=("moving",), robots=(5,), prey_distances_cm=(180,),
+                  seeds=tuple(range(4)), steps=300, grid=(0.01, 0.1, 1.0)),
+}

@@ -1,0 +1,53 @@
+"""The one reader of recorded configs: a manifest's JSON back into ``Params``, ``Physics`` and
+``Model``, as the code that wrote it ran.
+
+A field added to ``Physics`` or ``Model`` after a record was written is absent from it. Where
+the behaviour before the field existed is not the field's default, the record reads with the
+value the older code used (the tables below), so an old folder resumes, rescores and compares as
+it ran rather than with today's defaults.
+"""
+
+import dataclasses
+import json
+
+from swarmjax.sim.model import Model
+from swarmjax.sim.params import Params
+from swarmjax.sim.physics import Physics
+
+# Model fields whose default differs from what the code did before the field existed.
+MODEL_BEFORE_ITS_FIELD = {"joiner_motion": "away"}
+# Physics fields likewise.
+PHYSICS_BEFORE_ITS_FIELD = {"matmul_precision": "default", "mass_matrix": "recomputed",
+                            "transmission": "mjx", "contact_margin": 0.0, "constraint": "mjx",
+                            "camera": "xla"}
+
+
+def as_recorded(kind, recorded: dict) -> dict:
+  """Every field of ``kind`` (``Model`` or ``Physics``) for a record that may predate some: a
+  field it lacks takes the value the code that wrote it used (``MODEL_BEFORE_ITS_FIELD``,
+  ``PHYSICS_BEFORE_ITS_FIELD``, else the default)."""
+  before = {Model: MODEL_BEFORE_ITS_FIELD, Physics: PHYSICS_BEFORE_ITS_FIELD}[kind]
+  return {**dataclasses.asdict(kind()), **before, **recorded}
+
+
+def _tuples(d: dict) -> dict:
+  return {k: tuple(v) if isinstance(v, list) else v for k, v in d.items()}
+
+
+def physics_from_json(recorded: dict) -> Physics:
+  return Physics(**as_recorded(Physics, _tuples(recorded)))
+
+
+def model_from_json(recorded: dict) -> Model:
+  return Model(**as_recorded(Model, recorded))
+
+
+def params_from_json(recorded: dict) -> Params:
+  return Params(**recorded)
+
+
+def to_json(obj) -> dict:
+  """A frozen config record as JSON (tuples as lists, as it reads back)."""
+  if dataclasses.is_dataclass(obj):
+    obj = dataclasses.asdict(obj)
+  return json.loads(json.dumps(obj))

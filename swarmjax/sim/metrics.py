@@ -1,0 +1,135 @@
+"""Per-trial performance measures (docs/model.md, section 8), computed from the noise-free camera.
+
+The experimenter's view: which robots really see which (occlusion included), with true colours
+and no distance noise. A chain-member is *connected* when a path of perceived links reaches the
+nest, a link being a lit member that perceives a lit member of its previous colour (or, for
+blue, the nest).
+"""
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+from swarmjax.sim.codes import N_STATES, Colour, predecessor
+from swarmjax.sim.controller import Controller, led_colour, lit
+from swarmjax.sim.perception import Objects
+
+
+def chain_depth(ctrl: Controller, objects: Objects):
+  """(n,) int: fewest links from each lit chain-member to the nest (1 for a blue that sees it),
+  0 for members not connected. ``objects`` is the swarm's noise-free view (n, n_obj)."""
+  n = ctrl.state.shape[0]
+  is_lit = lit(ctrl)
+  colour = led_colour(ctrl)
+  nest_index = n
+  root = is_lit & (colour == Colour.BLUE) & objects.seen[:, nest_index]
+  robots_seen = objects.seen[:, :n] & (objects.colour[:, :n] == predecessor(colour)[:, None])
+  link = is_lit[:, None] & is_lit[None, :] & robots_seen  # (n, n): i links to j
+
+  def grow(_, depth):
+    reach = link & (depth[None, :] > 0)
+    longer = 1 + jnp.max(jnp.where(reach, depth[None, :], 0), axis=1)
+    return jnp.where((depth == 0) & reach.any(1), longer, depth)
+
+  return jax.lax.fori_loop(0, n - 1, grow, root.astype(jnp.int32))
+
+
+def connected_members(ctrl: Controller, objects: Objects):
+  """(n,) bool: lit chain-members linked to the nest."""
+  return chain_depth(ctrl, objects) > 0
+
+
+def n_chains(ctrl: Controller, objects: Objects):
+  """Blue chain-members that perceive the nest."""
+  n = ctrl.state.shape[0]
+  return (lit(ctrl) & (led_colour(ctrl) == Colour.BLUE) & objects.seen[:, n]).sum()
+
+
+def farthest(mask, centre, nest_centre):
+  """Largest centre distance from the nest to a robot within ``mask`` (n,) (0 when none)."""
+  dist = jnp.linalg.norm(centre - nest_centre, axis=-1)
+  return jnp.max(jnp.where(mask, dist, 0.0))
+
+
+def max_distance(ctrl: Controller, objects: Objects, centre, nest_centre):
+  """Largest centre distance from the nest to a connected chain-member (0 when none)."""
+  return farthest(connected_members(ctrl, objects), centre, nest_centre)
+
+
+def sees_prey(connected, objects: Objects):
+  """Some connected chain-member (mask (n,)) perceives the prey."""
+  n = connected.shape[0]
+  return (connected & objects.seen[:, n + 1]).any()
+
+
+def goal_reached(ctrl: Controller, objects: Objects):
+  """Some connected chain-member perceives the prey."""
+  return sees_prey(connected_members(ctrl, objects), objects)
+
+
+class Outcome(NamedTuple):
+  """Per-trial results (scalars unless said), at the end unless said otherwise.
+
+  chain_length: members of the longest connected chain; max_distance: nest centre to the
+  farthest connected member (m), max_distance_any: to the farthest lit member, connected or not;
+  completion_time: first time (s) a connected member saw the prey, the horizon when never;
+  max_penetration: deepest overlap of two bodies over the whole trial (m); state_counts
+  (N_STATES,): robots per state at the end. Diagnostics over the whole trial: state_time
+  (N_STATES,) fraction of robot-time spent in each state; lit_mean, connected_mean: lit and
+  connected members, averaged over the steps; link_breaks: times a connected member lost its
+  connection while staying lit; transitions (len(Cond),): state changes by the condition that
+  fired them.
+  """
+
+  n_chains: jax.Array
+  max_distance: jax.Array
+  chain_length: jax.Array
+  success: jax.Array
+  completion_time: jax.Array
+  max_penetration: jax.Array
+  nan: jax.Array
+  placement_failed: jax.Array
+  state_counts: jax.Array
+  max_distance_any: jax.Array
+  n_lit: jax.Array
+  n_connected: jax.Array
+  state_time: jax.Array
+  lit_mean: jax.Array
+  connected_mean: jax.Array
+  link_breaks: jax.Array
+  transitions: jax.Array
+
+
+def outcome(end, pose, truth: Objects, n_steps: int, has_prey: bool, nest_centre,
+            placement_failed, t_control: float) -> Outcome:
+  """A trial's Outcome from the rollout's final carry ``end`` (trial.Carry: the controller and
+  the counters kept over the steps), the final pose (n, 3) and the noise-free perception there."""
+  ctrl = end.ctrl
+  depth = chain_depth(ctrl, truth)
+  connected = depth > 0
+  success_step = end.success_step
+  if has_prey:
+    reached = sees_prey(connected, truth) & (success_step < 0)
+    success_step = jnp.where(reached, n_steps, success_step)
+  success = success_step >= 0
+  robot_steps = n_steps * ctrl.state.shape[0]
+  lit_members = lit(ctrl)
+  return Outcome(
+      n_chains=n_chains(ctrl, truth).astype(jnp.int32),
+      max_distance=farthest(connected, pose[:, :2], nest_centre),
+      chain_length=depth.max(),
+      success=success,
+      completion_time=jnp.where(success, success_step, n_steps) * t_control,
+      max_penetration=jnp.maximum(-end.min_gap, 0.0),
+      nan=end.nan,
+      placement_failed=placement_failed,
+      state_counts=(ctrl.state[:, None] == jnp.arange(N_STATES)[None]).sum(0).astype(jnp.int32),
+      max_distance_any=farthest(lit_members, pose[:, :2], nest_centre),
+      n_lit=lit_members.sum().astype(jnp.int32),
+      n_connected=connected.sum().astype(jnp.int32),
+      state_time=end.state_steps / robot_steps,
+      lit_mean=end.lit_steps / n_steps,
+      connected_mean=end.connected_steps / n_steps,
+      link_breaks=end.link_breaks,
+      transitions=end.transitions)

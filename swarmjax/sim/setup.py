@@ -1,0 +1,62 @@
+"""One experimental setup (``Setup``: robots, strategy, prey) and the names of setups' tables."""
+
+import dataclasses
+import math
+from typing import Optional
+
+from swarmjax.checks import require
+from swarmjax.sim.model import STRATEGIES
+from swarmjax.sim.params import Params
+
+
+@dataclasses.dataclass(frozen=True)
+class Setup:
+  """One experimental setup: robot count, chain strategy and prey.
+
+  ``prey_distance`` is measured from the nest's edge to the prey's edge, in metres; ``None``
+  means no prey (chain formation). The prey sits on the positive x axis. The strategy does not
+  shape the compiled program (it reaches it as data, swarmjax.sim.knobs): ``scene()`` is the part
+  that does, and ``strategy=None`` stands for a scene whose trials choose their own.
+  """
+
+  n_robots: int
+  strategy: Optional[str]
+  prey_distance: Optional[float] = None
+
+  def __post_init__(self):
+    require(isinstance(self.n_robots, int) and not isinstance(self.n_robots, bool)
+             and self.n_robots >= 1, f"n_robots must be an int >= 1, got {self.n_robots!r}")
+    require(self.strategy is None or self.strategy in STRATEGIES,
+             f"unknown strategy {self.strategy!r}; choose one of {', '.join(STRATEGIES)}")
+    if self.prey_distance is not None:
+      require(math.isfinite(self.prey_distance) and self.prey_distance > 0,
+               "prey_distance (nest edge to prey edge) must be > 0: a prey inside or touching "
+               f"the nest is not a goal; got {self.prey_distance}")
+
+  @property
+  def has_prey(self) -> bool:
+    return self.prey_distance is not None
+
+  def scene(self) -> "Setup":
+    """What one compiled program simulates: the robots and the prey, any strategy."""
+    return dataclasses.replace(self, strategy=None)
+
+  def check(self, params: Params) -> None:
+    """Checks that the robots fit the placement disc; raises ValueError if not."""
+    free_area = math.pi * (params.r_init**2 - (params.r_nest + params.r_sbot)**2)
+    robot_area = self.n_robots * math.pi * params.r_sbot**2
+    # Random sequential placement jams near 55% cover; stay well below it.
+    require(robot_area <= 0.35 * free_area,
+             f"{self.n_robots} robots of radius {params.r_sbot} m do not fit at random within "
+             f"r_init={params.r_init} m of the nest (cover {robot_area / free_area:.0%} > 35%); "
+             "raise r_init")
+
+
+def setup_id(experiment: str, strategy: str, n_robots: int,
+             prey_label_cm: Optional[float] = None) -> str:
+  """The name of a setup's table: ``chain_formation-moving-n10``, ``goal_search-static-d180``
+  (a prey label of 247.5 cm reads ``d247p5``)."""
+  if prey_label_cm is None:
+    return f"{experiment}-{strategy}-n{n_robots}"
+  return f"{experiment}-{strategy}-d{prey_label_cm:g}".replace(".", "p")
+

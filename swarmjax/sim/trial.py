@@ -1,0 +1,284 @@
+"""One trial: placement, the control step (perceive -> transition -> behave -> actuate ->
+physics) and the rollout as a ``lax.scan`` over control steps.
+
+Everything here is written for a single trial; ``swarmjax.sim.batch`` vmaps it over seeds and
+parameter pairs. Random streams depend on the seed alone (common random numbers): the seed's
+key is split into a placement key and a run key; step ``t`` uses ``fold_in(run_key, t)``, split
+once per robot, and each robot's key is split into camera, proximity and decision keys.
+"""
+
+import dataclasses
+import functools
+from typing import NamedTuple, Optional
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from swarmjax.sim import fused_camera, metrics, world
+from swarmjax.sim.behaviours import behaviour, wheel_speeds
+from swarmjax.sim.codes import N_COLOURS, N_STATES, Colour
+from swarmjax.sim.controller import (
+  TABLE_COND,
+  Cond,
+  Controller,
+  initial_controller,
+  led_colour,
+  lit,
+  transition,
+)
+from swarmjax.sim.knobs import Knobs
+from swarmjax.sim.params import Params
+from swarmjax.sim.perception import (
+  Objects,
+  Scene,
+  add_camera_noise,
+  add_proximity_noise,
+  camera,
+  proximity,
+)
+from swarmjax.sim.physics import Physics
+from swarmjax.sim.setup import Setup
+
+# Physics.camera -> (physics -> the camera of one robot: (index, pose, scene, params) -> Objects).
+CAMERA_FUNCTIONS = {
+    "xla": lambda physics: camera,
+    "fused": lambda physics: functools.partial(fused_camera.camera,
+                                               num_warps=physics.camera_threads // 32)}
+PLACEMENT_CANDIDATES = 64  # rejection-sampling candidates per robot
+PLACEMENT_MARGIN = 1e-3  # m of free space around each placed robot
+
+
+@dataclasses.dataclass(frozen=True)
+class World:
+  """Static description of a compiled trial: setup, parameters, physics and the MJX model."""
+
+  setup: Setup
+  params: Params
+  physics: Physics
+
+  @property
+  def n_robots(self) -> int:
+    return self.setup.n_robots
+
+  def palette(self) -> np.ndarray:
+    """(N_COLOURS,) bool: the colours that can be perceived in this world."""
+    colours = [Colour.EXPLORER, Colour.BLUE, Colour.GREEN, Colour.RED, Colour.NEST]
+    if self.setup.has_prey:
+      colours.append(Colour.PREY)
+    return np.isin(np.arange(N_COLOURS), colours)
+
+  def static_centres(self) -> np.ndarray:
+    """(2, 2): nest and prey centres (the prey parked far away when absent)."""
+    prey = world.prey_position(self.setup, self.params)
+    return np.stack([world.nest_position(), np.nan_to_num(prey, nan=1e6)])
+
+
+class Trace(NamedTuple):
+  """Per-step record of a trial (leading axis: control step), taken before each step acts.
+
+  pose (T, n, 3); ctrl: the Controller registers, each (T, n); row: table row that fired at the
+  step (T, n) (-1 none); wheels (T, n, 2); min_gap (T,) smallest body gap over the step's
+  substeps (m, negative = overlap); seen (T, n, n_obj) noise-free visibility; connected (T, n)
+  lit members linked to the nest.
+  """
+
+  pose: jax.Array
+  ctrl: Controller
+  row: jax.Array
+  wheels: jax.Array
+  min_gap: jax.Array
+  seen: jax.Array
+  connected: jax.Array
+
+
+class Carry(NamedTuple):
+  """What the rollout's scan carries from one control step to the next (one trial).
+
+  data: MJX data; ctrl: Controller (n,); success_step: first step a connected member saw the
+  prey (-1 none); min_gap: smallest body gap so far (m); nan: a NaN appeared; connected (n,):
+  connected members at the previous step; tallies of the diagnostics (see metrics.Outcome):
+  state_steps (N_STATES,), lit_steps, connected_steps, link_breaks, transitions (len(Cond),).
+  """
+
+  data: object
+  ctrl: Controller
+  success_step: jax.Array
+  min_gap: jax.Array
+  nan: jax.Array
+  connected: jax.Array
+  state_steps: jax.Array
+  lit_steps: jax.Array
+  connected_steps: jax.Array
+  link_breaks: jax.Array
+  transitions: jax.Array
+
+
+def place_robots(key, w: World):
+  """Uniform random non-overlapping placement within ``r_init`` of the nest centre.
+
+  Returns (pose (n, 3), failed) where ``failed`` is True if some robot found no free spot among
+  its candidates (``Setup.check`` rules out crowded setups before any compute).
+  """
+  p, n = w.params, w.n_robots
+  k_pos, k_heading = jax.random.split(key)
+  robot_keys = jax.random.split(k_pos, n)
+  nest, prey = w.static_centres()
+  clearance_static = np.array([p.r_nest, p.r_prey]) + p.r_sbot + PLACEMENT_MARGIN
+
+  def place(i, carry):
+    centres, failed = carry
+    k_r, k_a = jax.random.split(robot_keys[i])
+    r = p.r_init * jnp.sqrt(jax.random.uniform(k_r, (PLACEMENT_CANDIDATES,)))
+    a = 2 * jnp.pi * jax.random.uniform(k_a, (PLACEMENT_CANDIDATES,))
+    cand = jnp.stack([r * jnp.cos(a), r * jnp.sin(a)], -1) + nest
+    to_static = jnp.linalg.norm(cand[:, None] - jnp.stack([nest, prey])[None], axis=-1)
+    ok = jnp.all(to_static >= clearance_static, axis=-1)
+    to_robots = jnp.linalg.norm(cand[:, None] - centres[None], axis=-1)
+    placed = jnp.arange(n) < i
+    ok &= jnp.all(~placed[None] | (to_robots >= 2 * p.r_sbot + PLACEMENT_MARGIN), axis=-1)
+    centres = centres.at[i].set(cand[jnp.argmax(ok)])
+    return centres, failed | ~ok.any()
+
+  centres, failed = jax.lax.fori_loop(0, n, place, (jnp.zeros((n, 2)), jnp.asarray(False)))
+  heading = 2 * jnp.pi * jax.random.uniform(k_heading, (n,))
+  return jnp.concatenate([centres, heading[:, None]], -1), failed
+
+
+def make_scene(pose, ctrl: Controller, w: World) -> Scene:
+  """The objects the cameras see: robots (LED colours), nest, prey."""
+  p, n = w.params, w.n_robots
+  centre = jnp.concatenate([pose[:, :2], jnp.asarray(w.static_centres(), pose.dtype)])
+  radius = jnp.concatenate([jnp.full(n, p.r_sbot), jnp.array([p.r_nest, p.r_prey])])
+  colour = jnp.concatenate([led_colour(ctrl), jnp.array([Colour.NEST, Colour.PREY])])
+  present = jnp.concatenate([jnp.ones(n + 1, bool), jnp.array([w.setup.has_prey])])
+  return Scene(centre=centre, radius=radius.astype(pose.dtype), colour=colour.astype(jnp.int32),
+               present=present)
+
+
+def observe(pose, scene: Scene, w: World) -> Objects:
+  """Noise-free camera of every robot: Objects with arrays (n, n_obj)."""
+  fn = CAMERA_FUNCTIONS[w.physics.resolved_camera(jax.default_backend())](w.physics)
+  return jax.vmap(fn, in_axes=(0, 0, None, None))(
+      jnp.arange(w.n_robots), pose, scene, w.params)
+
+
+def control(ctrl: Controller, pose, truth: Objects, scene: Scene, key, knobs: Knobs, step,
+            w: World):
+  """Perception noise, transition and behaviour of every robot for one control step.
+
+  Returns (new controller, fired table rows (n,), wheel speeds (n, 2)).
+  """
+  p = w.params
+  palette = jnp.asarray(w.palette())
+
+  def one_robot(index, pose_i, truth_i, ctrl_i, key_i):
+    k_cam, k_prox, k_u = jax.random.split(key_i, 3)
+    perceived = add_camera_noise(k_cam, truth_i, palette, p)
+    activation = add_proximity_noise(k_prox, proximity(index, pose_i, scene, p), p)
+    new, row = transition(ctrl_i, perceived, decision_draw(k_u), knobs, step, p)
+    wheels = wheel_speeds(behaviour(new, perceived, activation, knobs, p))
+    return new, row, wheels
+
+  return jax.vmap(one_robot)(jnp.arange(w.n_robots), pose, truth, ctrl,
+                             robot_keys(key, w.n_robots))
+
+
+def robot_keys(step_key, n_robots: int):
+  """One key per robot for a control step, from that step's key."""
+  return jax.random.split(step_key, n_robots)
+
+
+def decision_draw(key):
+  """The uniform draw ``u`` a robot compares with the probabilities (conditions 1 and 2)."""
+  return jax.random.uniform(key)
+
+
+def streams(seed):
+  """(placement key, run key) of a trial: everything random derives from the seed alone."""
+  return jax.random.split(jax.random.key(seed))
+
+
+def decision_draws(seed, n_steps: int, n_robots: int):
+  """(n_steps, n_robots) of the ``u`` draws the rollout makes, for the NumPy reference."""
+  _, run_key = streams(seed)
+
+  def at(t):
+    keys = robot_keys(jax.random.fold_in(run_key, t), n_robots)
+    return jax.vmap(lambda k: decision_draw(jax.random.split(k, 3)[2]))(keys)
+
+  return jax.vmap(at)(jnp.arange(n_steps))
+
+
+def initial_carry(mjx_model, pose0, ctrl0) -> Carry:
+  n = pose0.shape[0]
+  zero = jnp.asarray(0, jnp.int32)
+  return Carry(data=world.initial_data(mjx_model, pose0), ctrl=ctrl0,
+               success_step=jnp.asarray(-1, jnp.int32),
+               min_gap=jnp.asarray(jnp.inf, pose0.dtype), nan=jnp.asarray(False),
+               connected=jnp.zeros(n, bool), state_steps=jnp.zeros(N_STATES, jnp.int32),
+               lit_steps=zero, connected_steps=zero, link_breaks=zero,
+               transitions=jnp.zeros(len(Cond), jnp.int32))
+
+
+def step(carry: Carry, t, mjx_model, run_key, knobs: Knobs, w: World, record: bool):
+  """One control step of one trial: perceive, transition, behave, actuate, integrate; returns
+  (next carry, Trace of the step or None)."""
+  data, ctrl = carry.data, carry.ctrl
+  pose = world.pose(data)
+  scene = make_scene(pose, ctrl, w)
+  truth = observe(pose, scene, w)
+  connected = metrics.connected_members(ctrl, truth)
+  if w.setup.has_prey:
+    reached = metrics.sees_prey(connected, truth) & (carry.success_step < 0)
+    success_step = jnp.where(reached, t, carry.success_step)
+  else:
+    success_step = carry.success_step
+  new_ctrl, rows, wheels = control(ctrl, pose, truth, scene, jax.random.fold_in(run_key, t),
+                                   knobs, t, w)
+  data, gap = world.physics_step(mjx_model, data, wheels, w.params, w.physics)
+  nan = carry.nan | jnp.isnan(data.qpos).any() | jnp.isnan(data.qvel).any()
+  is_lit = lit(ctrl)
+  changed = (new_ctrl.state != ctrl.state) | (new_ctrl.positioned != ctrl.positioned)
+  fired_cond = jnp.where(changed & (rows >= 0), jnp.asarray(TABLE_COND)[rows], -1)
+  new = Carry(
+      data=data, ctrl=new_ctrl, success_step=success_step,
+      min_gap=jnp.minimum(carry.min_gap, gap), nan=nan, connected=connected,
+      state_steps=carry.state_steps + (ctrl.state[:, None] == jnp.arange(N_STATES)).sum(0),
+      lit_steps=carry.lit_steps + is_lit.sum(),
+      connected_steps=carry.connected_steps + connected.sum(),
+      link_breaks=carry.link_breaks + (carry.connected & ~connected & is_lit).sum(),
+      transitions=carry.transitions + (fired_cond[:, None] == jnp.arange(len(Cond))).sum(0))
+  trace = Trace(pose=pose, ctrl=ctrl, row=rows, wheels=wheels, min_gap=gap,
+                seen=truth.seen, connected=connected) if record else None
+  return new, trace
+
+
+def rollout(mjx_model, seed, knobs: Knobs, w: World, n_steps: int, record: bool = False,
+            start: Optional[tuple] = None):
+  """Simulates one trial for ``n_steps`` control steps. Returns (metrics.Outcome, Trace or None).
+
+  ``knobs``: the trial's probabilities, strategy terms and model codes (scalars).
+  ``start``: optional (pose (n, 3), Controller) replacing the random placement and the all-
+  forward-explorer start, for scripted scenarios; the seed still drives every random draw.
+  """
+  p = w.params
+  place_key, run_key = streams(seed)
+  if start is None:
+    pose0, placement_failed = place_robots(place_key, w)
+    ctrl0 = initial_controller(w.n_robots)
+  else:
+    pose0, ctrl0, placement_failed = jnp.asarray(start[0]), start[1], jnp.asarray(False)
+  nest_centre = jnp.asarray(world.nest_position(), pose0.dtype)
+
+  def scan_step(carry, t):
+    return step(carry, t, mjx_model, run_key, knobs, w, record)
+
+  end, trace = jax.lax.scan(scan_step, initial_carry(mjx_model, pose0, ctrl0),
+                            jnp.arange(n_steps, dtype=jnp.int32))
+
+  pose = world.pose(end.data)
+  truth = observe(pose, make_scene(pose, end.ctrl, w), w)
+  outcome = metrics.outcome(end, pose, truth, n_steps, w.setup.has_prey, nest_centre,
+                            placement_failed, p.t_control)
+  return outcome, trace
