@@ -359,3 +359,16 @@ def test_warp_matches_jax_with_a_pool_for_the_batch_and_drops_contacts_without()
   starved = _pushed_pairs_gap(Physics(impl="warp", max_contacts=1, warp_contact_pool=1,
                                       **MJX_OWN_STEP))
   assert (starved < -0.05).sum() == 3  # one pool slot for four touching pairs
+
+
+def test_the_prey_distance_spans_the_rims_or_the_centres():
+  # The 180 cm label: 3 aligned members' reach from the nest's rim to the prey's rim, or the
+  # same distance between the centres, r_nest + r_prey nearer; a centre inside reach is refused.
+  d = P.prey_distance(3)
+  assert world.prey_position(Setup(10, "static", d), P)[0] == pytest.approx(P.r_nest + d + P.r_prey)
+  centres = dataclasses.replace(P, prey_distance_between="centres")
+  assert world.prey_position(Setup(10, "static", d), centres)[0] == pytest.approx(d)
+  with pytest.raises(ValueError, match="overlaps the nest"):
+    Setup(10, "static", 0.2).check(centres)
+  with pytest.raises(ValueError, match="prey_distance_between"):
+    dataclasses.replace(P, prey_distance_between="edges")

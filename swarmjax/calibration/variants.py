@@ -65,7 +65,7 @@ def varied(base: Variant, changes) -> list:
     pairs = (change,) if isinstance(change[0], str) else tuple(change)
     model = {k: v for k, v in pairs if k in CHOICES}
     params = {k: v for k, v in pairs if k not in CHOICES}
-    name = "+".join(f"{k}={v}" if k in CHOICES else f"{k}={v:g}" for k, v in pairs)
+    name = "+".join(f"{k}={v}" if isinstance(v, str) else f"{k}={v:g}" for k, v in pairs)
     out.append(dataclasses.replace(
         base, name=name, model=dataclasses.replace(base.model, **model),
         params=tuple(sorted({**dict(base.params), **params}.items()))))

@@ -10,6 +10,9 @@ GOAL_SEARCH_CHAIN_LENGTHS = (3, 4, 5, 6, 7, 8)
 GOAL_SEARCH_LABELS_CM = (180, 225, 270, 315, 360, 405)
 
 
+PREY_DISTANCE_BETWEEN = ("rims", "centres")
+
+
 @dataclasses.dataclass(frozen=True)
 class Params:
   """Model parameters (SI units). Defaults: docs/model.md, section 2."""
@@ -49,6 +52,12 @@ class Params:
   camera_colour_noise: float = 0.0
   proximity_noise: float = 0.02  # sd on each activation
   r_init: float = 0.50
+  # What the goal-search prey distance spans (PREY_DISTANCE_BETWEEN): the thesis's formula
+  # n*d_chain + (n-1)*r_sbot + d_camera is the reach of n aligned members from the nest's rim to
+  # the prey's rim under the perceived-distance reading ("rims"); the thesis says only that the
+  # prey lies at d_prey from the nest, which read between centres ("centres") puts it
+  # r_nest + r_prey nearer.
+  prey_distance_between: str = "rims"
 
   def __post_init__(self):
     positive = ("r_sbot", "body_height", "r_nest", "r_prey", "d_camera", "d_chain", "d_expl",
@@ -64,6 +73,9 @@ class Params:
     for name in ("camera_bins", "n_proximity"):
       value = getattr(self, name)
       require(isinstance(value, int) and value >= 1, f"{name} must be an int >= 1, got {value}")
+    require(self.prey_distance_between in PREY_DISTANCE_BETWEEN,
+            f"prey_distance_between must be one of {', '.join(PREY_DISTANCE_BETWEEN)}, got "
+            f"{self.prey_distance_between!r}")
     require(self.r_init > self.r_nest + self.r_sbot,
              f"r_init ({self.r_init}) must exceed r_nest + r_sbot ({self.r_nest + self.r_sbot})")
 
@@ -78,13 +90,14 @@ class Params:
                                proximity_noise=0.0)
 
   def prey_distance(self, chain_length: int) -> float:
-    """Nest edge to prey edge that a chain of ``chain_length`` aligned members just spans."""
+    """The thesis's prey distance for ``chain_length`` members: nest edge to prey edge that a
+    chain of that many aligned members just spans (measured as ``prey_distance_between``)."""
     n = chain_length
     return n * self.d_chain + (n - 1) * self.r_sbot + self.d_camera
 
   def prey_distance_for_label(self, label_cm: float) -> float:
     """Metres for a prey label: the thesis's six labels stand for their formula distances; any
-    other value is plain cm from the nest's edge to the prey's edge."""
+    other value is plain cm (between rims or centres, as ``prey_distance_between``)."""
     lengths = dict(zip(GOAL_SEARCH_LABELS_CM, GOAL_SEARCH_CHAIN_LENGTHS))
     if label_cm in lengths:
       return self.prey_distance(lengths[label_cm])

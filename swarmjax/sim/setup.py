@@ -42,7 +42,12 @@ class Setup:
     return dataclasses.replace(self, strategy=None)
 
   def check(self, params: Params) -> None:
-    """Checks that the robots fit the placement disc; raises ValueError if not."""
+    """Checks that the robots fit the placement disc and the prey lies clear of the nest; raises
+    ValueError if not."""
+    if self.has_prey and params.prey_distance_between == "centres":
+      require(self.prey_distance > params.r_nest + params.r_prey,
+              f"a prey {self.prey_distance} m from the nest's centre to its own overlaps the nest "
+              f"(r_nest + r_prey = {params.r_nest + params.r_prey} m)")
     free_area = math.pi * (params.r_init**2 - (params.r_nest + params.r_sbot)**2)
     robot_area = self.n_robots * math.pi * params.r_sbot**2
     # Random sequential placement jams near 55% cover; stay well below it.

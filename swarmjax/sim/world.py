@@ -44,9 +44,12 @@ def nest_position() -> np.ndarray:
 
 
 def prey_position(setup: Setup, params: Params) -> np.ndarray:
-  """Centre of the prey on the positive x axis (NaN when the setup has none)."""
+  """Centre of the prey on the positive x axis (NaN when the setup has none): its distance from
+  the nest's rim to its own, or between the centres (``Params.prey_distance_between``)."""
   if not setup.has_prey:
     return np.full(2, np.nan)
+  if params.prey_distance_between == "centres":
+    return np.array([setup.prey_distance, 0.0])
   return np.array([params.r_nest + setup.prey_distance + params.r_prey, 0.0])
 
 
