@@ -17,6 +17,9 @@ from swarmjax.sim.model import Model
 from swarmjax.sim.params import GRID_PROBABILITIES, Params
 from swarmjax.sim.physics import Physics
 
+# MJX rollouts and their compiles: the quick subset (-m "not slow") leaves them out.
+pytestmark = pytest.mark.slow
+
 RANGES = {("static", 5): (70, 160), ("aligning", 5): (90, 210), ("moving", 5): (90, 210),
           ("static", 10): (105, 275), ("aligning", 10): (160, 390), ("moving", 10): (160, 420)}
 

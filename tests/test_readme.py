@@ -60,6 +60,7 @@ def test_each_readme_command_parses_and_passes_its_checks(argv, monkeypatch):
     assert os.path.isdir(args.from_sweep), f"{args.from_sweep} is not in the repository"
 
 
+@pytest.mark.slow
 def test_the_readme_snapshot_runs_at_a_few_steps(tmp_path, monkeypatch):
   monkeypatch.chdir(ROOT)
   argv = next(list(a) for a in COMMANDS if a[0] == "snapshot" and "--out" in a)

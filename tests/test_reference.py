@@ -10,6 +10,9 @@ from swarmjax.reference import ReferenceTrial
 from swarmjax.sim.codes import Colour, State
 from swarmjax.sim.trial import decision_draws
 
+# MJX rollouts and their compiles: the quick subset (-m "not slow") leaves them out.
+pytestmark = pytest.mark.slow
+
 # Positions: MJX computes in float32, MuJoCo C in float64; contacts turn rounding into offsets of
 # a few tenths of a millimetre (0.55 mm seen over these scenes), which free motion carries along.
 # 2 mm leaves room for that and is still far below anything the controller resolves. States can

@@ -13,6 +13,9 @@ from conftest import N_EMERGENT, noise_free_run, swarm_inputs, swarm_run
 import swarmjax as sj
 from swarmjax.sim.codes import SUCCESSOR, Colour, State
 
+# MJX rollouts and their compiles: the quick subset (-m "not slow") leaves them out.
+pytestmark = pytest.mark.slow
+
 FE, BE = State.FORWARD_EXPLORER, State.BACKWARD_EXPLORER
 CL, CNL = State.CHAIN_LAST, State.CHAIN_NOT_LAST
 LC, LR = State.LOST_CHAIN, State.LOST_ROBOTS

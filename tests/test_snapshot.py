@@ -1,8 +1,12 @@
 """The snapshot command draws a trial: one panel per requested time, written as a PNG."""
 
 import matplotlib.image
+import pytest
 
 from swarmjax.cli import main
+
+# MJX rollouts and their compiles: the quick subset (-m "not slow") leaves them out.
+pytestmark = pytest.mark.slow
 
 
 def test_snapshot_writes_a_png_with_the_panels(tmp_path, capsys):

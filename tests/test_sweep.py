@@ -25,6 +25,9 @@ from swarmjax.runs.storage import read_metadata
 from swarmjax.runs.sweep import run_sweep
 from swarmjax.sim.physics import Physics
 
+# MJX rollouts and their compiles: the quick subset (-m "not slow") leaves them out.
+pytestmark = pytest.mark.slow
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 # One small setup in six chunks of 8 trials, used by the resume and sharding tests.
 TINY = ["--experiment", "chain_formation", "--strategy", "moving", "--robots", "3",

@@ -15,6 +15,9 @@ from swarmjax.sim.params import Params
 from swarmjax.sim.physics import MAX_OVERLAP_M, Physics
 from swarmjax.sim.setup import Setup
 
+# MJX rollouts and their compiles: the quick subset (-m "not slow") leaves them out.
+pytestmark = pytest.mark.slow
+
 P, PH = Params(), Physics()
 # mjx.step, as MJX ships it
 MJX_OWN_STEP = dict(mass_matrix="recomputed", transmission="mjx", constraint="mjx")
