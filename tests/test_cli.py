@@ -68,7 +68,7 @@ def test_a_command_keeps_its_compiled_programs_for_the_next_run(tmp_path):
 def test_messages_name_the_kind_of_value_and_count_in_words(capsys):
   assert cli.main(["sweep", "--param", "camera_bins=lots", "--out", "x"]) == 2
   assert "'lots' is not an integer" in capsys.readouterr().err
-  from swarmjax.config import count
+  from swarmjax.checks import count
   assert (count(1, "setup"), count(24, "setup")) == ("1 setup", "24 setups")
 
 
@@ -104,7 +104,8 @@ def test_vary_only_runs_the_varied_variants_without_their_base(tmp_path, monkeyp
 
 
 def test_substeps_alone_set_the_timestep_that_fills_a_control_step():
-  from swarmjax.config import Params, Physics
+  from swarmjax.sim.params import Params
+  from swarmjax.sim.physics import Physics
   physics = cli.physics_overrides(["substeps=3"], Params())
   assert physics.substeps == 3 and abs(physics.timestep * 3 - Params().t_control) < 1e-12
   physics.check(Params())

@@ -231,8 +231,9 @@ def test_the_planar_transmission_is_mjx_s():
 
   @jax.jit  # one compile, rather than dispatching MJX's kinematics op by op three times
   def both(pose):
-    d = world.smooth.com_pos(m.model, world.smooth.kinematics(m.model, world.initial_data(m, pose)))
-    return mjx_stages.planar_transmission(m.model, d), world.smooth.transmission(m.model, d)
+    smooth = mjx_stages.smooth
+    d = smooth.com_pos(m.model, smooth.kinematics(m.model, world.initial_data(m, pose)))
+    return mjx_stages.planar_transmission(m.model, d), mjx_stages.smooth.transmission(m.model, d)
 
   rng = np.random.default_rng(1)
   for _ in range(3):
@@ -251,10 +252,10 @@ def test_the_planar_constraint_rows_are_mjx_s():
   @jax.jit
   def both(pose, qvel):
     d = world.initial_data(m, pose).replace(qvel=qvel)
-    d = world.smooth.com_pos(m.model, world.smooth.kinematics(m.model, d))
-    d = world.collision_driver.collision(m.model, d)
+    d = mjx_stages.smooth.com_pos(m.model, mjx_stages.smooth.kinematics(m.model, d))
+    d = mjx_stages.collision_driver.collision(m.model, d)
     return (mjx_stages.planar_constraint(m.model, d)._impl,
-            world.constraint.make_constraint(m.model, d)._impl)
+            mjx_stages.constraint.make_constraint(m.model, d)._impl)
 
   rng = np.random.default_rng(2)
   active = 0
