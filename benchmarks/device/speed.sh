@@ -8,9 +8,8 @@
 # call cut short keeps what finished. Everything lands in $OUT.
 # Usage (on the device):
 #   bash benchmarks/device/speed.sh <git commit> [S] [STEPS] [LEVER_STEPS] [MARGIN]
-#   defaults: S 4, STEPS 10000, LEVER_STEPS 3000, MARGIN 0 (the cost per trial-step does not depend on the
-#   horizon: 1.54 us at 300 steps against 1.53 at 10,000 on an H200, NOTES)
-# (Before 2026-12-16 this script's lever was Physics.max_contacts: see NOTES for that call.)
+#   defaults: S 4, STEPS 10000, LEVER_STEPS 3000, MARGIN 0 (the cost per trial-step does not
+#   depend on the horizon: 1.54 us at 300 steps against 1.53 at 10,000 on an H200)
 source benchmarks/device/setup.sh || exit 1
 export SWARMJAX_GIT_COMMIT=${1:-unknown}
 S=${2:-4}
