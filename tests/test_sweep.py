@@ -118,6 +118,24 @@ def start_and_wait_for_a_chunk(out, cache):
   return first, chunks
 
 
+def test_a_second_ctrl_c_stops_at_once_and_the_rerun_completes(tmp_path, reference, cache):
+  out = str(tmp_path / "twice")
+  first, chunks = start_and_wait_for_a_chunk(out, cache)
+  first.send_signal(signal.SIGINT)
+  time.sleep(0.05)
+  first.send_signal(signal.SIGINT)
+  _, err = first.communicate(timeout=300)
+  assert first.returncode in (3, 130), err  # 3 only where the sweep ended between the two
+  assert "Traceback" not in err
+  if first.returncode == 130:
+    assert "stopped at once" in err
+  second = cli(*TINY, "--out", out, env_extra=cache)
+  _, err = second.communicate(timeout=600)
+  assert second.returncode == 0, err
+  pd.testing.assert_frame_equal(
+      pd.read_parquet(os.path.join(out, "chain_formation-moving-n3.parquet")), reference)
+
+
 def test_sigkill_then_resume_gives_the_uninterrupted_tables(tmp_path, reference, cache):
   out = str(tmp_path / "killed")
   first, chunks = start_and_wait_for_a_chunk(out, cache)
@@ -138,7 +156,8 @@ def test_sigkill_then_resume_gives_the_uninterrupted_tables(tmp_path, reference,
 
 def test_time_limit_stops_between_chunks_and_the_rerun_completes(tmp_path, reference):
   out = str(tmp_path / "limited")
-  run_sweep(tiny_config(), out, chunk=8, progress=False, report=False, time_limit=0.0)
+  # time-limited, not complete: exit status 4
+  assert main(["sweep", *TINY, "--out", out, "--time-limit", "0", "--quiet"]) == 4
   assert not os.path.exists(os.path.join(out, "chain_formation-moving-n3.parquet"))
   chunk_dir = os.path.join(out, ".chunks", "chain_formation-moving-n3")
   assert [p for p in os.listdir(chunk_dir) if p.endswith(".parquet")] == []
@@ -311,7 +330,7 @@ def test_ctrl_c_keeps_the_running_chunk_stops_with_one_line_and_resumes(tmp_path
   at_signal = len([n for n in os.listdir(chunks) if n.endswith(".parquet")])
   first.send_signal(signal.SIGINT)
   _, err = first.communicate(timeout=300)
-  assert first.returncode == 0, err
+  assert first.returncode == 3, err  # interrupted, not complete: a scheduler can tell
   assert "Traceback" not in err and "interrupted:" in err and "carry on" in err
   done = [n for n in os.listdir(chunks) if n.endswith(".parquet")]
   assert at_signal <= len(done) < 6  # nothing finished is thrown away; it stopped early

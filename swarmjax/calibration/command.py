@@ -41,7 +41,7 @@ def calibrate(args):
                                        ("--goal-only", args.goal_only)) if given]
     if others:
       raise ValueError(f"--from-sweep scores the sweep as it ran: drop {', '.join(others)}")
-    out = args.out or os.path.join("results", "calibration",
+    out = args.out or os.path.join("results", "tmp", "calibration",
                                    os.path.basename(os.path.normpath(args.from_sweep)))
     require_writable_folder(out, "--out")
     scores = cal.score_sweep(args.from_sweep, out, args.measure, args.b1_seeds)
@@ -49,7 +49,7 @@ def calibrate(args):
           f"({' '.join(scores.claim[scores.holds])}); score.md, score.csv, cells.csv, score.png "
           f"in {out}")
     return scores
-  out = args.out or os.path.join("results", "calibration", args.variants)
+  out = args.out or os.path.join("results", "tmp", "calibration", args.variants)
   require_writable_folder(out, "--out")
   if args.score_only:
     trials = cal.read_calibration_chunks(out)

@@ -11,7 +11,7 @@ from swarmjax import __version__ as VERSION
 from swarmjax.checks import count
 from swarmjax.cli.values import parse_list, parse_overrides, parse_seeds, physics_overrides
 from swarmjax.runs.design import PRESETS
-from swarmjax.runs.storage import require_writable_folder
+from swarmjax.runs.storage import require_writable_folder, tracked_files
 from swarmjax.sim.model import CHOICES, STRATEGIES, Model
 from swarmjax.sim.params import GRID_PROBABILITIES, Params
 from swarmjax.sim.physics import Physics
@@ -28,7 +28,8 @@ def defaults_epilog() -> str:
   model = "; ".join(f"{name}={getattr(Model(), name)} (one of {', '.join(choices)})"
                     for name, choices in CHOICES.items())
   smoke = ", ".join(f"{k}={v}" for k, v in PRESETS["smoke"].items())
-  return (f"model parameters (--param NAME=VALUE): {params}\n\n"
+  return (f"{EXIT_HELP}\n\n"
+          f"model parameters (--param NAME=VALUE): {params}\n\n"
           f"model readings where the thesis is open (--model NAME=VALUE; docs/model.md): "
           f"{model}\n\n"
           f"physics settings (--physics NAME=VALUE): {physics}\n\n"
@@ -69,8 +70,9 @@ def build_parser() -> argparse.ArgumentParser:
                      f"{','.join(map(str, full.grid))})")
   sweep.add_argument("--preset", help=f"start from a named subset: {', '.join(PRESETS)} "
                      "(default: none, the full grid)")
-  sweep.add_argument("--out", default=os.path.join("results", "sweep"),
-                     help="output folder (default: %(default)s)")
+  sweep.add_argument("--out", default=os.path.join(SCRATCH, "sweep"),
+                     help="output folder (default: %(default)s, a folder git ignores: the "
+                     "committed results are changed only where --out names them)")
   sweep.add_argument("--chunk", type=int, help="trials per compiled batch, which holds whole "
                      "chunks of the setups of one scene (default: sized to the device's memory, "
                      "at most 32,768 a GPU and 128 a CPU, a multiple of the device count)")
@@ -98,6 +100,8 @@ def build_parser() -> argparse.ArgumentParser:
 
   report = sub.add_parser("report", help="figures and report.md from a sweep folder's tables")
   report.add_argument("dir", help="sweep output folder")
+  report.add_argument("--overwrite", action="store_true",
+                      help="rewrite the figures and report of a folder committed to git")
 
   check = sub.add_parser("check", help="verify a finished sweep folder: every trial of its "
                          "recorded config exactly once, values in range, summary.csv consistent")
@@ -159,11 +163,11 @@ def build_parser() -> argparse.ArgumentParser:
                    "score)")
   cal.add_argument("--chunk", type=int, help="trials per compiled batch (default: sized to the "
                    "device's memory)")
-  cal.add_argument("--out", help="output folder (default: results/calibration/<variants>)")
+  cal.add_argument("--out", help="output folder (default: results/tmp/calibration/<variants>)")
   cal.add_argument("--from-sweep", metavar="SWEEP_DIR",
                    help="run nothing but the B1 and B2 scenes: score the chain-formation tables "
                    "of a sweep folder (results/sweep, say) as one variant, at the parameters its "
-                   "manifest recorded (default --out: results/calibration/<its name>)")
+                   "manifest recorded (default --out: results/tmp/calibration/<its name>)")
   cal.add_argument("--score-only", action="store_true",
                    help="run nothing: score the variants whose chunks in --out cover every robot "
                    "count (an interrupted run, say), with B1 measured at the parameters the folder "
@@ -181,7 +185,9 @@ def build_parser() -> argparse.ArgumentParser:
   snap.add_argument("--p-expl-chain", type=float, default=0.01, help="P expl->chain")
   snap.add_argument("--p-chain-expl", type=float, default=0.001, help="P chain->expl")
   snap.add_argument("--panels", type=int, default=5, help="snapshots, evenly spaced in time")
-  snap.add_argument("--out", default=os.path.join("results", "figures", "trial.png"),
+  snap.add_argument("--overwrite", action="store_true",
+                    help="replace a picture committed to git")
+  snap.add_argument("--out", default=os.path.join(SCRATCH, "trial.png"),
                     help="PNG of the panels; the diagnostics over time go beside it, "
                     "as <name>-timeline.png")
   return parser
@@ -232,6 +238,17 @@ def use_compilation_cache() -> None:
   jax.config.update("jax_compilation_cache_dir", CACHE_DIR)
 
 
+# Where commands write unless told otherwise: ignored by git, so no default touches a committed
+# results folder.
+SCRATCH = os.path.join("results", "tmp")
+# Exit statuses of `swarmjax sweep` (and 2 for refused input, 130 for a second Ctrl-C).
+SWEEP_EXIT = {"complete": 0, "waiting": 0, "interrupted": 3, "time_limit": 4}
+EXIT_HELP = ("exit status: 0 complete (or, under --coordinator, this process's share done); 2 "
+             "input refused before any compute; 3 interrupted by Ctrl-C (what finished is kept: "
+             "rerun to carry on); 4 stopped at --time-limit (rerun to carry on); 130 a second "
+             "Ctrl-C (the batch in flight is lost)")
+
+
 def main(argv=None) -> int:
   parser = build_parser()
   args = parser.parse_args(argv)
@@ -242,16 +259,20 @@ def main(argv=None) -> int:
       from swarmjax.runs.sweep import run_sweep
       config = sweep_config(args)
       start_distributed(args)
-      run_sweep(config, args.out, overwrite=args.overwrite, chunk=args.chunk,
-                progress=not args.quiet, report=not args.no_report, time_limit=args.time_limit)
-      if os.path.exists(os.path.join(args.out, "summary.csv")):
+      status = run_sweep(config, args.out, overwrite=args.overwrite, chunk=args.chunk,
+                         progress=not args.quiet, report=not args.no_report,
+                         time_limit=args.time_limit)
+      if status == "complete":
         print(f"tables and figures in {args.out}")
       else:
-        print(f"unfinished: rerun the same command to carry on ({args.out})")
+        print(f"unfinished ({status}): rerun the same command to carry on ({args.out})")
+      return SWEEP_EXIT[status]
     elif args.command == "report":
       from swarmjax.analysis.report import write_report
       if not os.path.isdir(args.dir):
         raise ValueError(f"{args.dir!r} is not a folder")
+      refuse_committed([os.path.join(args.dir, "report.md"), os.path.join(args.dir, "figures")],
+                       args.overwrite)
       print(write_report(args.dir))
     elif args.command == "check":
       return check(args.dir, args.partial)
@@ -269,6 +290,18 @@ def main(argv=None) -> int:
           "command again to carry on", file=sys.stderr)
     return 130
   return 0
+
+
+def refuse_committed(paths, overwrite: bool) -> None:
+  """Refuses to write over files or folders committed to git unless --overwrite names them."""
+  for path in paths:
+    if overwrite or not os.path.exists(path):
+      continue
+    folder, name = ((path, None) if os.path.isdir(path)
+                    else os.path.split(os.path.abspath(path)))
+    tracked = tracked_files(folder)
+    if (name in tracked) if name else tracked:
+      raise ValueError(f"{path!r} is committed to git: add --overwrite to replace it")
 
 
 def check(out_dir: str, partial: bool = False) -> int:
@@ -335,6 +368,7 @@ def snapshot(args):
   if not args.out.lower().endswith(".png"):
     raise ValueError(f"--out {args.out!r}: the picture is a PNG file, name it *.png")
   require_writable_folder(os.path.dirname(os.path.abspath(args.out)), "--out's folder")
+  refuse_committed([args.out, args.out[:-len(".png")] + "-timeline.png"], args.overwrite)
   outcome, trace = sj.run_batch(setup, [args.seed], args.p_expl_chain, args.p_chain_expl,
                                 args.steps, record=True)
   one = jax.tree_util.tree_map(lambda x: x[0], trace)

@@ -135,7 +135,11 @@ class SweepConfig:
     for s in self.seeds:
       _require(isinstance(s, (int, np.integer)) and not isinstance(s, bool) and 0 <= s < 2**31,
                f"seeds must be integers in [0, 2**31), got {s!r}")
-    _require(len(set(self.seeds)) == len(self.seeds), "seeds must not repeat")
+    for name in ("experiments", "strategies", "robots", "prey_distances_cm", "seeds"):
+      values = getattr(self, name)
+      repeated = sorted({v for v in values if values.count(v) > 1}, key=str)
+      _require(not repeated, f"{name.replace('_cm', '').replace('_', ' ')} must not repeat; "
+               f"repeated: {', '.join(map(str, repeated))}")
     _require(isinstance(self.steps, (int, np.integer)) and not isinstance(self.steps, bool)
              and self.steps >= 1, f"steps must be an integer >= 1, got {self.steps!r}")
     _require(self.grid, "empty probability grid")

@@ -70,8 +70,22 @@ def check_out_dir(out_dir: str, config: SweepConfig, overwrite: bool) -> None:
     if stored != config.to_json():
       changed = sorted(k for k in set(stored) | set(config.to_json())
                        if stored.get(k) != config.to_json().get(k))
+      tracked = tracked_files(out_dir)
+      advice = (f"use another --out: it holds {len(tracked)} files committed to git, which "
+                "--overwrite would replace" if tracked
+                else "use another --out, or --overwrite to replace it")
       raise ValueError(f"{out_dir!r} holds a sweep with another config (differs in: "
-                       f"{', '.join(changed)}); use another --out, or --overwrite to replace it")
+                       f"{', '.join(changed)}); {advice}")
+
+
+def tracked_files(folder: str) -> list:
+  """The files under ``folder`` that git tracks (none outside a checkout or without git)."""
+  try:
+    listed = subprocess.run(["git", "ls-files", "--", "."], capture_output=True, text=True,
+                            cwd=folder, check=True).stdout  # paths relative to ``folder``
+  except (OSError, subprocess.CalledProcessError):
+    return []
+  return listed.split()
 
 
 def recorded_metadata(out_dir: str) -> Optional[dict]:

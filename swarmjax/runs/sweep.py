@@ -43,8 +43,11 @@ from swarmjax.runs.storage import (
 
 def run_sweep(config: SweepConfig, out_dir: str, overwrite: bool = False,
               chunk: Optional[int] = None, progress: bool = True, report: bool = True,
-              time_limit: Optional[float] = None) -> dict:
-  """Runs (or resumes) a sweep into ``out_dir``. Returns timings per setup.
+              time_limit: Optional[float] = None) -> str:
+  """Runs (or resumes) a sweep into ``out_dir``. Returns how it ended, one of STATUSES:
+  "complete" (every table, the summary and the report written), "interrupted" (Ctrl-C),
+  "time_limit" (stopped before ``time_limit``), or "waiting" (this process's share is done, other
+  processes' chunks are not).
 
   ``time_limit`` (seconds): stop cleanly between chunks before the next would end past it (see
   ``Deadline``); the same call again carries on.
@@ -71,8 +74,11 @@ def run_sweep(config: SweepConfig, out_dir: str, overwrite: bool = False,
                        n_processes)
 
 
+STATUSES = ("complete", "interrupted", "time_limit", "waiting")
+
+
 def _run_locked(config, out_dir, chunk, progress, report, time_limit, deadline, process,
-                n_processes) -> dict:
+                n_processes) -> str:
   manifest = os.path.join(out_dir, "sweep.json")
   if not os.path.exists(manifest):
     write_json(metadata(config), manifest)
@@ -89,7 +95,6 @@ def _run_locked(config, out_dir, chunk, progress, report, time_limit, deadline, 
   bar.note(f"swarmjax sweep: {count(len(specs), 'setup')} x {count(len(trials), 'trial')}, "
            f"{count(config.steps, 'step')}, "
            f"{who}on {len(devices)} {devices[0].platform} device(s) -> {out_dir}")
-  timings = {}
   for group in program_groups(tasks.values()):
     pending = []
     for task in group:
@@ -98,30 +103,30 @@ def _run_locked(config, out_dir, chunk, progress, report, time_limit, deadline, 
       else:
         pending.append(task)
     if pending:
-      timings.update(run_tasks(pending, config.physics, config.steps, bar, deadline, chunk,
-                               process, n_processes))
+      run_tasks(pending, config.physics, config.steps, bar, deadline, chunk, process,
+                n_processes)
       for task in pending:
         _merge_if_complete(task, config, out_dir)
     if deadline.interrupted:
       bar.note(f"interrupted: {bar.done}/{bar.total} trials are kept in {out_dir}; run the same "
                "command again to carry on")
-      return timings
+      return "interrupted"
     if deadline.reached:
       bar.note(f"stopped before the time limit of {time_limit:g} s: {bar.done}/{bar.total} "
                "trials done; run the same command again to carry on")
-      return timings
+      return "time_limit"
   incomplete = [name for name, task in tasks.items()
                 if not _merge_if_complete(task, config, out_dir)]
   if incomplete:
     bar.note(f"{count(len(incomplete), 'setup')} wait for other processes' chunks; the last "
              "process to finish writes the summary")
-    return timings
+    return "waiting"
   table = read_trials(out_dir)
   write_csv(summarize(table), os.path.join(out_dir, "summary.csv"), metadata(config))
   if report:
     from swarmjax.analysis.report import write_report
     write_report(out_dir)
-  return timings
+  return "complete"
 
 
 LOCK = ".lock"
@@ -171,16 +176,23 @@ def _alive(pid) -> bool:
 
 @contextlib.contextmanager
 def _interruptible(deadline: Deadline):
-  """The first Ctrl-C lets the running chunk finish and be written, then the sweep stops; a
-  second one stops at once (KeyboardInterrupt)."""
+  """The first Ctrl-C lets the running batch finish and be written, then the sweep stops; a
+  second one ends the process at once (exit status 130): the batch in flight is lost, every
+  file written before it stays whole (each is written atomically), and the lock it leaves is
+  taken over by the next run on this host."""
   if threading.current_thread() is not threading.main_thread():
     yield
     return
 
+  def second(signum, frame):
+    print("\nCtrl-C again: stopped at once; what was finished is kept", file=sys.stderr,
+          flush=True)
+    os._exit(130)  # a compiled batch in flight cannot be interrupted from Python
+
   def first(signum, frame):
     deadline.interrupted = True
-    signal.signal(signal.SIGINT, signal.default_int_handler)
-    print("\nCtrl-C: stopping after the running chunk (Ctrl-C again to stop at once)",
+    signal.signal(signal.SIGINT, second)
+    print("\nCtrl-C: stopping after the running batch (Ctrl-C again to stop at once)",
           file=sys.stderr, flush=True)
 
   previous = signal.signal(signal.SIGINT, first)
