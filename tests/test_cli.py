@@ -88,7 +88,7 @@ def test_vary_only_runs_the_varied_variants_without_their_base(tmp_path, monkeyp
   from swarmjax import calibration as cal
   ran = []
 
-  def run_calibration(config, out, chunk=None, progress=None):
+  def run_calibration(config, out, chunk=None, progress=None, batch=None):
     ran.append(config)
     raise KeyboardInterrupt  # stop before any compute; main reports it and returns 130
 

@@ -82,3 +82,55 @@ def test_replacing_committed_files_needs_overwrite(argv, monkeypatch, capsys):
   assert cli.main(argv) == 2
   assert "committed to git: add --overwrite" in capsys.readouterr().err
   assert before == {p: os.path.getmtime(os.path.join(ROOT, p)) for p in before}
+
+
+def test_a_corrupt_manifest_or_summary_is_refused_naming_the_file(tmp_path, capsys):
+  import shutil
+  smoke = os.path.join(ROOT, "results", "smoke")
+  if not os.path.isdir(smoke):
+    pytest.skip("a checkout without the committed results")
+  folder = tmp_path / "smoke"
+  shutil.copytree(smoke, folder)
+  summary = folder / "summary.csv"
+  lines = summary.read_text().splitlines(True)
+  summary.write_text(lines[0][:40] + "\n" + "".join(lines[1:]))  # metadata line cut short
+  assert cli.main(["check", str(folder)]) == 2
+  assert f"{summary}: its first line is not the metadata" in capsys.readouterr().err
+  manifest = folder / "sweep.json"
+  manifest.write_text(manifest.read_text()[:300])
+  assert cli.main(["check", str(folder)]) == 2
+  assert f"{manifest} is not valid JSON" in capsys.readouterr().err
+
+
+def test_compare_says_when_the_configs_differ_and_in_what(tmp_path, capsys):
+  from swarmjax.runs.storage import stored_config
+  smoke = os.path.join(ROOT, "results", "smoke")
+  if not os.path.isdir(smoke):
+    pytest.skip("a checkout without the committed results")
+  import shutil
+  other = tmp_path / "other"
+  shutil.copytree(smoke, other)
+  recorded = metadata(SweepConfig.from_json(stored_config(smoke)))
+  recorded["config"]["steps"] = 10_000
+  recorded["config"]["params"]["v_max"] = 0.075
+  write_json(recorded, str(other / "sweep.json"))
+  assert cli.main(["compare", smoke, str(other)]) == 0
+  out = capsys.readouterr().out
+  assert "ran different configs" in out and "steps: 300 -> 10000" in out
+  assert "params.v_max: 0.15 -> 0.075" in out
+  assert cli.main(["compare", smoke, smoke]) == 0
+  assert "different configs" not in capsys.readouterr().out
+
+
+def test_a_closed_pipe_ends_compare_without_a_traceback():
+  smoke = os.path.join(ROOT, "results", "smoke")
+  if not os.path.isdir(smoke):
+    pytest.skip("a checkout without the committed results")
+  read_end, write_end = os.pipe()
+  os.close(read_end)  # the reader is gone before the first line: every write fails
+  done = subprocess.run(["python3", "-m", "swarmjax", "compare", smoke, smoke], cwd=ROOT,
+                        stdout=write_end, stderr=subprocess.PIPE, text=True, timeout=300,
+                        env=dict(os.environ, PYTHONPATH=ROOT))
+  os.close(write_end)
+  assert "Traceback" not in done.stderr and "BrokenPipe" not in done.stderr, done.stderr
+  assert done.returncode == 0

@@ -56,6 +56,8 @@ def test_each_readme_command_parses_and_passes_its_checks(argv, monkeypatch):
     assert os.path.isdir(args.a) and os.path.isdir(args.b), f"{argv} names a missing folder"
   elif args.command == "calibrate" and args.score_only:
     assert os.path.isdir(args.out), f"{args.out} is not in the repository"
+  elif args.command == "replay":
+    assert os.path.isdir(args.dir), f"{args.dir} is not in the repository"
   elif args.command == "calibrate" and args.from_sweep:
     assert os.path.isdir(args.from_sweep), f"{args.from_sweep} is not in the repository"
 
@@ -75,3 +77,11 @@ def test_nothing_a_user_needs_lives_outside_the_repository():
   for path in docs:
     with open(path) as f:
       assert "../shared" not in f.read(), path
+
+
+@pytest.mark.slow
+def test_the_readme_replay_gets_the_committed_row_back(monkeypatch, capsys):
+  monkeypatch.chdir(ROOT)
+  argv = next(list(a) for a in COMMANDS if a[0] == "replay")
+  assert cli.main(argv) == 0
+  assert "the same to the bit" in capsys.readouterr().out

@@ -430,3 +430,49 @@ def test_an_experiment_is_one_record(tmp_path, reference, monkeypatch):
   pd.testing.assert_frame_equal(table[same], reference[same])
   assert check_sweep(out).ok, check_sweep(out).problems
   assert "## crowd" in open(os.path.join(out, "report.md")).read()
+
+
+def test_tables_are_the_same_to_the_bit_at_two_chunk_sizes_and_replay_gives_the_rows(tmp_path,
+                                                                                    capsys):
+  # Every batch runs at the device's fixed size, so which trials share a chunk or a batch changes
+  # no trial; one trial run again alone in a batch of that size gives its recorded row.
+  from swarmjax.runs.replay import differences, replay
+  small, large = str(tmp_path / "chunk8"), str(tmp_path / "chunk12")
+  base = ["sweep", "--experiment", "chain_formation,goal_search", "--strategy", "moving",
+          "--robots", "3", "--prey-distance", "60", "--grid", "0.1,1.0", "--seeds", "0-5",
+          "--steps", "150", "--no-report", "--quiet"]
+  assert main([*base, "--chunk", "8", "--out", small]) == 0
+  assert main([*base, "--chunk", "12", "--out", large]) == 0
+  for name in ("chain_formation-moving-n3", "goal_search-moving-d60"):
+    a = pd.read_parquet(os.path.join(small, f"{name}.parquet"))
+    b = pd.read_parquet(os.path.join(large, f"{name}.parquet"))
+    pd.testing.assert_frame_equal(a, b)
+  table = pd.read_parquet(os.path.join(small, "goal_search-moving-d60.parquet"))
+  picked = table.sample(n=20, random_state=0) if len(table) > 20 else table
+  for r in picked.itertuples():
+    recorded, again, _, size = replay(small, "goal_search-moving-d60", r.p_expl_chain,
+                                      r.p_chain_expl, int(r.seed))
+    assert size == 16 and differences(recorded, again) == [], (r.p_expl_chain, r.seed)
+  assert main(["replay", small, "--setup", "chain_formation-moving-n3", "--cell", "1.0,0.1",
+               "--seed", "3"]) == 0
+  assert "the same to the bit" in capsys.readouterr().out
+
+
+def test_a_truncated_chunk_is_reported_set_aside_and_computed_again(tmp_path, reference, cache,
+                                                                    capsys):
+  out = str(tmp_path / "cut")
+  first, chunks = start_and_wait_for_a_chunk(out, cache)
+  first.send_signal(signal.SIGKILL)
+  first.wait()
+  done = sorted(n for n in os.listdir(chunks) if n.endswith(".parquet"))
+  path = os.path.join(chunks, done[0])
+  with open(path, "r+b") as f:  # a copy cut short
+    f.truncate(os.path.getsize(path) // 2)
+  assert main(["check", out, "--partial"]) == 1
+  assert f"{path} cannot be read" in capsys.readouterr().out
+  second = cli(*TINY, "--out", out, env_extra=cache)
+  _, err = second.communicate(timeout=600)
+  assert second.returncode == 0, err
+  assert "set aside" in err and os.path.exists(path + ".corrupt") is False  # gone with .chunks
+  pd.testing.assert_frame_equal(
+      pd.read_parquet(os.path.join(out, "chain_formation-moving-n3.parquet")), reference)

@@ -9,6 +9,7 @@ not problems.
 """
 
 import dataclasses
+import glob
 import os
 import warnings
 
@@ -18,7 +19,13 @@ import pandas as pd
 from swarmjax.analysis.summary import summarize
 from swarmjax.runs import schema
 from swarmjax.runs.design import EXPERIMENTS, SweepConfig
-from swarmjax.runs.storage import normalized_config, read_csv_metadata, read_metadata, stored_config
+from swarmjax.runs.storage import (
+  normalized_config,
+  read_csv_metadata,
+  read_metadata,
+  readable,
+  stored_config,
+)
 from swarmjax.sim.codes import State
 from swarmjax.sim.physics import MAX_OVERLAP_M
 
@@ -55,6 +62,10 @@ def check_sweep(out_dir: str, partial: bool = False) -> Report:
   config = SweepConfig.from_json(stored)
   if os.path.isdir(os.path.join(out_dir, ".chunks")) and not partial:
     report.problems.append("a setup is still in progress (.chunks/ exists): resume the sweep")
+  for chunk in sorted(glob.glob(os.path.join(out_dir, ".chunks", "*", "*.parquet"))):
+    if not readable(chunk):
+      report.problems.append(f"{chunk} cannot be read (cut short?): rerunning the sweep sets it "
+                             "aside and computes it again")
   expected = config.trials()
   specs = {spec.setup_id: spec for spec in config.setups()}
   tables = sorted(p[:-len(".parquet")] for p in os.listdir(out_dir) if p.endswith(".parquet"))

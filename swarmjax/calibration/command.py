@@ -14,9 +14,9 @@ from swarmjax.sim.model import CHOICES, Model
 from swarmjax.sim.params import Params
 
 
-def goal_check(config, out: str, n_seeds: int, chunk=None) -> None:
+def goal_check(config, out: str, n_seeds: int, chunk=None, batch=None) -> None:
   """Runs (or resumes) the goal-search check of a calibration config and prints goal.md."""
-  goal = cal.run_goal_cells(config, out, tuple(range(n_seeds)), chunk=chunk)
+  goal = cal.run_goal_cells(config, out, tuple(range(n_seeds)), chunk=chunk, batch=batch)
   print(cal.write_goal_outputs(out, goal, config.steps * config.params.t_control))
 
 
@@ -79,8 +79,8 @@ def calibrate(args):
   if args.goal_only:
     if not args.goal_seeds:
       raise ValueError("--goal-only needs --goal-seeds N (N >= 1)")
-    return goal_check(config, out, args.goal_seeds, args.chunk)
-  trials = cal.run_calibration(config, out, chunk=args.chunk)
+    return goal_check(config, out, args.goal_seeds, args.chunk, args.batch)
+  trials = cal.run_calibration(config, out, chunk=args.chunk, batch=args.batch)
   measured = {}
   for params, variants in config.groups().items():
     found = cal.scenes(params, config.physics, args.b1_seeds)
@@ -90,7 +90,7 @@ def calibrate(args):
           "device": f"{jax.device_count()} x {jax.devices()[0].device_kind}"}
   scores = cal.write_outputs(out, cal.cell_table(trials), args.measure, measured, meta)
   if args.goal_seeds:
-    goal_check(config, out, args.goal_seeds, args.chunk)
+    goal_check(config, out, args.goal_seeds, args.chunk, args.batch)
   for name, sub in scores.groupby("variant", sort=False):
     print(f"{name}: {int(sub.holds.sum())} of {len(sub)} claims hold "
           f"({' '.join(sub.claim[sub.holds])}); B1 {measured[name]['B1'][0]:.1f} s per circle, "

@@ -56,11 +56,11 @@ def _device() -> str:
   return f"{jax.device_count()} x {jax.devices()[0].device_kind}"
 
 
-def _run(tasks, config: CalibrationConfig, chunk, progress: bool) -> pd.DataFrame:
+def _run(tasks, config: CalibrationConfig, chunk, batch, progress: bool) -> pd.DataFrame:
   """Runs the tasks' missing chunks; returns every trial of the tasks, in their order."""
   bar = Progress(sum(len(t.rows) for t in tasks), enabled=progress,
                  compiles=len({t.program for t in tasks}))
-  run_tasks(tasks, config.physics, config.steps, bar, Deadline(None), chunk)
+  run_tasks(tasks, config.physics, config.steps, bar, Deadline(None), chunk, batch=batch)
   frames = []
   for task in tasks:
     paths = chunks_done(task)
@@ -70,7 +70,7 @@ def _run(tasks, config: CalibrationConfig, chunk, progress: bool) -> pd.DataFram
 
 
 def run_calibration(config: CalibrationConfig, out_dir: str, chunk=None,
-                    progress: bool = True) -> pd.DataFrame:
+                    progress: bool = True, batch=None) -> pd.DataFrame:
   """Runs (or resumes) every chain-formation trial of ``config`` into ``out_dir``; returns all
   trials. A folder made with another config is refused."""
   os.makedirs(os.path.join(out_dir, "chunks"), exist_ok=True)
@@ -90,11 +90,11 @@ def run_calibration(config: CalibrationConfig, out_dir: str, chunk=None,
       tasks.append(Task(f"g{g}-n{n}", Setup(n, None), params, rows,
                         {v.name: v.model for v in variants},
                         os.path.join(out_dir, "chunks", f"g{g}-n{n}"), frame))
-  return _run(tasks, config, chunk, progress)
+  return _run(tasks, config, chunk, batch, progress)
 
 
 def run_goal_cells(config: CalibrationConfig, out_dir: str, seeds: tuple, chunk=None,
-                   progress: bool = True) -> pd.DataFrame:
+                   progress: bool = True, batch=None) -> pd.DataFrame:
   """Goal search (GOAL_SETUPS on the config's grid, ``seeds``) for every variant of ``config``, one
   task per parameter group and setup, resumable from ``out_dir/goal-chunks``. Returns one row per
   trial: variant, strategy, prey label, pair, seed, success, completion time, nan, device.
@@ -122,7 +122,7 @@ def run_goal_cells(config: CalibrationConfig, out_dir: str, seeds: tuple, chunk=
       tasks.append(Task(f"g{g}-{strategy}-d{label}", setup, params, rows,
                         {v.name: v.model for v in variants},
                         os.path.join(out_dir, "goal-chunks", f"g{g}-{strategy}-d{label}"), frame))
-  return _run(tasks, config, chunk, progress)
+  return _run(tasks, config, chunk, batch, progress)
 
 
 def read_goal_chunks(out_dir: str):

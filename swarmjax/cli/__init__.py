@@ -8,10 +8,9 @@ import os
 import sys
 
 from swarmjax import __version__ as VERSION
-from swarmjax.checks import count
+from swarmjax.cli.commands import calibrate, check, compare, refuse_committed, replay, snapshot
 from swarmjax.cli.values import parse_list, parse_overrides, parse_seeds, physics_overrides
 from swarmjax.runs.design import PRESETS
-from swarmjax.runs.storage import require_writable_folder, tracked_files
 from swarmjax.sim.model import CHOICES, STRATEGIES, Model
 from swarmjax.sim.params import GRID_PROBABILITIES, Params
 from swarmjax.sim.physics import Physics
@@ -73,9 +72,12 @@ def build_parser() -> argparse.ArgumentParser:
   sweep.add_argument("--out", default=os.path.join(SCRATCH, "sweep"),
                      help="output folder (default: %(default)s, a folder git ignores: the "
                      "committed results are changed only where --out names them)")
-  sweep.add_argument("--chunk", type=int, help="trials per compiled batch, which holds whole "
-                     "chunks of the setups of one scene (default: sized to the device's memory, "
-                     "at most 32,768 a GPU and 128 a CPU, a multiple of the device count)")
+  sweep.add_argument("--chunk", type=int, help="trials per chunk, the unit a sweep writes and "
+                     "resumes (default: the batch, split evenly)")
+  sweep.add_argument("--batch", type=int, help="trials per compiled batch, padded to it, which "
+                     "holds whole chunks of the setups of one scene; a trial's numbers depend on "
+                     "the device and this size alone (default: 16 on a CPU, what fits half the "
+                     "GPU's memory up to 32,768 on a GPU, times the device count)")
   sweep.add_argument("--overwrite", action="store_true",
                      help="replace a folder that holds a sweep with another config")
   sweep.add_argument("--param", action="append", metavar="NAME=VALUE",
@@ -161,8 +163,9 @@ def build_parser() -> argparse.ArgumentParser:
   cal.add_argument("--goal-only", action="store_true",
                    help="run only the goal-search check of --goal-seeds (no chain formation, no "
                    "score)")
-  cal.add_argument("--chunk", type=int, help="trials per compiled batch (default: sized to the "
-                   "device's memory)")
+  cal.add_argument("--batch", type=int, help="trials per compiled batch (default: as for "
+                   "sweep)")
+  cal.add_argument("--chunk", type=int, help="trials per chunk (default: the batch)")
   cal.add_argument("--out", help="output folder (default: results/tmp/calibration/<variants>)")
   cal.add_argument("--from-sweep", metavar="SWEEP_DIR",
                    help="run nothing but the B1 and B2 scenes: score the chain-formation tables "
@@ -172,6 +175,16 @@ def build_parser() -> argparse.ArgumentParser:
                    help="run nothing: score the variants whose chunks in --out cover every robot "
                    "count (an interrupted run, say), with B1 measured at the parameters the folder "
                    "recorded")
+
+  rep = sub.add_parser("replay", help="one trial of a sweep folder again, alone, to the bit",
+                       formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+  rep.add_argument("dir", help="sweep output folder")
+  rep.add_argument("--setup", required=True, help="setup id, e.g. goal_search-moving-d180")
+  rep.add_argument("--cell", required=True, type=parse_list(float, "--cell"),
+                   metavar="P_EXPL_CHAIN,P_CHAIN_EXPL", help="the trial's probability pair")
+  rep.add_argument("--seed", required=True, type=int, help="the trial's seed")
+  rep.add_argument("--snapshot", metavar="PNG", help="also draw the trial (and its timeline "
+                   "beside it) to this PNG")
 
   snap = sub.add_parser("snapshot", help="top-down pictures of one trial (PNG)",
                         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
@@ -261,7 +274,7 @@ def main(argv=None) -> int:
       start_distributed(args)
       status = run_sweep(config, args.out, overwrite=args.overwrite, chunk=args.chunk,
                          progress=not args.quiet, report=not args.no_report,
-                         time_limit=args.time_limit)
+                         time_limit=args.time_limit, batch=args.batch)
       if status == "complete":
         print(f"tables and figures in {args.out}")
       else:
@@ -280,6 +293,8 @@ def main(argv=None) -> int:
       compare(args)
     elif args.command == "snapshot":
       snapshot(args)
+    elif args.command == "replay":
+      return replay(args)
     elif args.command == "calibrate":
       calibrate(args)
   except ValueError as error:
@@ -289,99 +304,10 @@ def main(argv=None) -> int:
     print(f"swarmjax {args.command}: stopped at once; what was finished is kept; run the same "
           "command again to carry on", file=sys.stderr)
     return 130
+  except BrokenPipeError:  # the reader went away (`| head`): nothing is wrong with the run
+    os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+    return 0
   return 0
-
-
-def refuse_committed(paths, overwrite: bool) -> None:
-  """Refuses to write over files or folders committed to git unless --overwrite names them."""
-  for path in paths:
-    if overwrite or not os.path.exists(path):
-      continue
-    folder, name = ((path, None) if os.path.isdir(path)
-                    else os.path.split(os.path.abspath(path)))
-    tracked = tracked_files(folder)
-    if (name in tracked) if name else tracked:
-      raise ValueError(f"{path!r} is committed to git: add --overwrite to replace it")
-
-
-def check(out_dir: str, partial: bool = False) -> int:
-  """Prints what ``swarmjax.analysis.check.check_sweep`` found; 0 when sound, 1 otherwise."""
-  from swarmjax.analysis.check import check_sweep
-  if not os.path.isdir(out_dir):
-    raise ValueError(f"{out_dir!r} is not a folder")
-  found = check_sweep(out_dir, partial)
-  for problem in found.problems:
-    print(f"problem: {problem}")
-  verdict = "ok" if found.ok else count(len(found.problems), "problem")
-  print(f"{verdict}: {found.n_trials:,} trials in {found.n_setups} setup tables, "
-        f"{found.n_nan} with NaN ({out_dir})")
-  if partial:
-    print(f"{count(found.n_missing, 'setup table')} not run yet")
-  if found.n_setups:
-    print(f"ran on {', '.join(sorted(found.devices))}; commits {', '.join(sorted(found.commits))}; "
-          f"compile {found.compile_s:.0f} s + run {found.run_s:.0f} s "
-          f"({found.n_trials / max(found.run_s, 1e-9):.1f} trials/s while running)")
-  return 0 if found.ok else 1
-
-
-def compare(args) -> None:
-  """Prints (and with --out writes) summary.compare_grids of two sweep folders."""
-  from swarmjax.analysis.summary import compare_grids
-  from swarmjax.runs.storage import read_trials
-  for folder in (args.a, args.b):
-    if not os.path.isdir(folder):
-      raise ValueError(f"{folder!r} is not a folder")
-  if args.sigmas <= 0:
-    raise ValueError(f"--sigmas must be > 0, got {args.sigmas}")
-  table = compare_grids(read_trials(args.a), read_trials(args.b), args.sigmas)
-  if table.empty:
-    raise ValueError(f"{args.a!r} and {args.b!r} share no setup")
-  if args.out:
-    table.to_csv(args.out, index=False)
-  print(f"B = {args.b} against A = {args.a}; difference B - A of the grid means (SE); "
-        f"'within': share of pairs whose cells differ by at most {args.sigmas:g} SE\n")
-  print("| setup | measure | A | B | difference | within |")
-  print("|---|---|---|---|---|---|")
-  for r in table.itertuples():
-    print(f"| {r.setup_id} | {r.label} | {r.mean_a:.4g} | {r.mean_b:.4g} | "
-          f"{r.difference:+.3g} ({r.se:.2g}) | {r.within:.0%} of {r.pairs} |")
-
-
-def calibrate(args):
-  from swarmjax.calibration.command import calibrate as run
-  return run(args)
-
-
-def snapshot(args):
-  import jax
-  import numpy as np
-
-  import swarmjax as sj
-  from swarmjax.analysis import plot
-  if args.prey_distance is not None and not args.prey_distance > 0:
-    raise ValueError(f"--prey-distance {args.prey_distance:g} cm: the prey must lie outside the "
-                     "nest (nest edge to prey edge > 0 cm)")
-  prey = None if args.prey_distance is None else args.prey_distance / 100
-  setup = sj.Setup(args.robots, args.strategy, prey)
-  if args.panels < 1:
-    raise ValueError("--panels must be >= 1")
-  if not args.out.lower().endswith(".png"):
-    raise ValueError(f"--out {args.out!r}: the picture is a PNG file, name it *.png")
-  require_writable_folder(os.path.dirname(os.path.abspath(args.out)), "--out's folder")
-  refuse_committed([args.out, args.out[:-len(".png")] + "-timeline.png"], args.overwrite)
-  outcome, trace = sj.run_batch(setup, [args.seed], args.p_expl_chain, args.p_chain_expl,
-                                args.steps, record=True)
-  one = jax.tree_util.tree_map(lambda x: x[0], trace)
-  steps = np.linspace(0, args.steps - 1, args.panels).round().astype(int)
-  os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
-  title = (f"{args.strategy}, {args.robots} robots, seed {args.seed}, P expl->chain "
-           f"{args.p_expl_chain}, P chain->expl {args.p_chain_expl}")
-  plot.snapshots(one, setup, sj.Params(), steps, args.out, title)
-  timeline = args.out[:-len(".png")] + "-timeline.png"
-  plot.timeline(one, sj.Params(), timeline, title)
-  print(f"{args.out} and {timeline}: chains {int(outcome.n_chains[0])}, "
-        f"longest {int(outcome.chain_length[0])} "
-        f"members, max distance {float(outcome.max_distance[0]):.2f} m")
 
 
 if __name__ == "__main__":

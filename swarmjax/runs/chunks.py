@@ -23,7 +23,7 @@ import jax
 import numpy as np
 import pandas as pd
 
-from swarmjax.runs.storage import git_commit, read_metadata, write_parquet
+from swarmjax.runs.storage import git_commit, read_metadata, readable, write_parquet
 from swarmjax.sim.batch import compiled_batch, validate_batch
 from swarmjax.sim.knobs import knobs
 from swarmjax.sim.params import Params
@@ -55,9 +55,11 @@ class Task:
     return (self.setup.scene(), self.params)
 
 
-def auto_chunk(n_robots: int, params: Params, physics: Physics, n_devices: int) -> int:
-  """Trials per compiled batch: what fits half the device memory, capped for latency and the
-  CPU. A batch holds whole chunks of the tasks of one program."""
+def auto_batch(n_robots: int, params: Params, physics: Physics, n_devices: int) -> int:
+  """Trials per compiled batch on this device: what fits half its memory, capped, 16 a CPU.
+  Every batch of a run has this size (chunks padded up to it), because XLA compiles programs of
+  other sizes differently enough to round otherwise: a trial's numbers then depend on the
+  device and this size alone, never on which trials shared its batch (``swarmjax replay``)."""
   device = jax.devices()[0]
   try:
     memory = device.memory_stats()["bytes_limit"]
@@ -68,8 +70,9 @@ def auto_chunk(n_robots: int, params: Params, physics: Physics, n_devices: int) 
   if physics.resolved_camera(device.platform) == "xla":  # its (rays x objects) grids
     per_trial += 8 * n_robots * params.camera_bins * n_obj * 4
   # On a GPU the rate grows with the batch up to 32,768 trials and no further (docs/performance.md),
-  # so the three strategies' 10,000 trials of one scene run as one batch.
-  cap = 32_768 if device.platform == "gpu" else 128
+  # so the three strategies' 10,000 trials of one scene run as one batch; on a CPU the rate is
+  # flat from 16 trials on (5 and 10 robots, 2 cores), so padding costs little.
+  cap = 32_768 if device.platform == "gpu" else 16
   fit = int(0.5 * memory / per_trial)
   per_device = max(1, min(cap, fit))
   return per_device * n_devices
@@ -167,6 +170,19 @@ def chunk_plan(chunk_dir: str, size: int) -> int:
   return size
 
 
+def usable(path: str, bar: Optional[Progress] = None) -> bool:
+  """Whether a chunk exists whole; one that does not read is set aside as ``<path>.corrupt``
+  (kept for a look, never read again), so that the run computes it anew."""
+  if not os.path.exists(path):
+    return False
+  if readable(path):
+    return True
+  os.replace(path, f"{path}.corrupt")
+  if bar is not None:
+    bar.note(f"{path} cannot be read: set aside as {os.path.basename(path)}.corrupt and run again")
+  return False
+
+
 def planned_size(chunk_dir: str) -> Optional[int]:
   """The chunk size a task's plan fixed, or None before any run started it."""
   path = os.path.join(chunk_dir, "plan.json")
@@ -214,39 +230,47 @@ _EXECUTABLES = {}
 
 
 def run_tasks(tasks, physics: Physics, steps: int, bar: Progress, deadline: Deadline,
-              chunk: Optional[int] = None, process: int = 0, n_processes: int = 1) -> dict:
+              chunk: Optional[int] = None, process: int = 0, n_processes: int = 1,
+              batch: Optional[int] = None) -> dict:
   """Runs the chunks of ``tasks`` that this process owns (chunk k with k % n_processes ==
-  process) and lacks, program by program. Returns timings per task name (chunk size, compile and
-  run seconds, a batch's shared by its trials); stops between batches where ``deadline`` says."""
+  process) and lacks, program by program, in batches of ``batch`` trials (default
+  ``auto_batch``) that hold whole chunks of at most ``chunk`` trials (default: the batch).
+  Returns timings per task name (chunk size, compile and run seconds, a batch's shared by its
+  trials); stops between batches where ``deadline`` says."""
   devices = jax.local_devices()
   mesh = jax.sharding.Mesh(np.array(devices), ("trials",))
   shard = jax.sharding.NamedSharding(mesh, jax.sharding.PartitionSpec("trials"))
   replicate = jax.sharding.NamedSharding(mesh, jax.sharding.PartitionSpec())
   timings = {}
   for group in program_groups(tasks):
-    timings.update(_run_program(group, physics, steps, chunk, devices, shard, replicate, bar,
-                                deadline, process, n_processes))
+    timings.update(_run_program(group, physics, steps, chunk, batch, devices, shard, replicate,
+                                bar, deadline, process, n_processes))
     if deadline.interrupted or deadline.reached:
       break
   return timings
 
 
-def _run_program(tasks, physics, steps, chunk, devices, shard, replicate, bar, deadline,
+def _run_program(tasks, physics, steps, chunk, batch, devices, shard, replicate, bar, deadline,
                  process, n_processes) -> dict:
   setup, params = tasks[0].program
   n_dev = len(devices)
-  cap = chunk or auto_chunk(setup.n_robots, params, physics, n_dev)
+  cap = batch or auto_batch(setup.n_robots, params, physics, n_dev)
+  if cap % n_dev:
+    raise ValueError(f"a batch of {cap} trials cannot be shared evenly by {n_dev} devices")
+  if chunk is not None and chunk > cap:
+    raise ValueError(f"chunks of {chunk} trials do not fit the batch of {cap} trials this run "
+                     "compiles: choose --chunk at most the batch (or a larger --batch)")
   plans, timings = [], {}
   for task in tasks:
     os.makedirs(task.chunk_dir, exist_ok=True)
     n_trials = len(task.rows)
-    size = chunk_plan(task.chunk_dir, even_chunks(n_trials, cap, n_dev))
-    if size % n_dev:
-      raise ValueError(f"{task.name} was started with chunks of {size} trials, which {n_dev} "
-                       "devices cannot share evenly; resume it on a device count that divides it")
+    size = chunk_plan(task.chunk_dir, even_chunks(n_trials, chunk or cap, n_dev))
+    if size > cap:
+      raise ValueError(f"{task.name} was started with chunks of {size} trials, more than the "
+                       f"batch of {cap} this run compiles; resume it with --batch {size} or more")
     paths = chunk_paths(task.chunk_dir, n_trials, size)
     mine = [k for k in range(len(paths)) if k % n_processes == process]
-    todo = [k for k in mine if not os.path.exists(paths[k])]
+    todo = [k for k in mine if not usable(paths[k], bar)]
     if n_processes == 1:
       bar.skip(sum(min(size, n_trials - k * size) for k in mine if k not in todo))
     else:
@@ -260,7 +284,7 @@ def _run_program(tasks, physics, steps, chunk, devices, shard, replicate, bar, d
     mjx_model = jax.device_put(mjx_model, replicate)
   for batch in packed:
     total = sum(size for _, size, _, _ in batch)
-    key = (setup.scene(), params, physics, int(steps), total, tuple(devices))
+    key = (setup.scene(), params, physics, int(steps), cap, tuple(devices))
     compiled = _EXECUTABLES.get(key)
     if not deadline.allows(needs_compile=compiled is None):
       return timings
@@ -269,6 +293,9 @@ def _run_program(tasks, physics, steps, chunk, devices, shard, replicate, bar, d
                         for r, (_, size, _, _) in zip(rows, batch)])
     models = [m for (task, size, _, _), r in zip(batch, rows)
               for m in _models(task, r, size)]
+    if total < cap:  # the batch's own padding: repeats of its last trial, never read back
+      padded = pd.concat([padded, padded.iloc[[-1] * (cap - total)]])
+      models += models[-1:] * (cap - total)
     seeds, p_ec, p_ce = validate_batch(setup, params, padded["seed"].to_numpy(),
                                        padded["p_expl_chain"].to_numpy(),
                                        padded["p_chain_expl"].to_numpy(), steps)
@@ -283,7 +310,7 @@ def _run_program(tasks, physics, steps, chunk, devices, shard, replicate, bar, d
       compile_s = deadline.last_compile = time.perf_counter() - t0
       bar.compiled(compile_s)
       bar.note(f"compiled {' + '.join(task.name for task, *_ in batch)} in {compile_s:.1f} s "
-               f"(batches of {total} trials)")
+               f"(batches of {cap} trials)")
     else:
       if batch is packed[0]:
         bar.compiled(None)
@@ -302,7 +329,8 @@ def _run_program(tasks, physics, steps, chunk, devices, shard, replicate, bar, d
       timing["compile_s"] += compile_s * share
       timing["run_s"] += seconds * share
       write_parquet(task.frame(part, mine), path, {
-          **task.meta, "chunk": k, "compile_s": compile_s * share, "run_s": seconds * share,
+          **task.meta, "chunk": k, "batch": cap, "compile_s": compile_s * share,
+          "run_s": seconds * share,
           "devices": [f"{n_dev} x {devices[0].device_kind}"], "commits": [commit]})
       bar.update(task.name, len(part), seconds * share)
   return timings
@@ -315,12 +343,12 @@ def _models(task: Task, rows: pd.DataFrame, size: int) -> list:
 
 
 def chunks_done(task: Task) -> Optional[list]:
-  """The paths of all of a task's chunks once every one exists, else None."""
+  """The paths of all of a task's chunks once every one exists whole, else None."""
   size = planned_size(task.chunk_dir)
   if size is None:
     return None
   paths = chunk_paths(task.chunk_dir, len(task.rows), size)
-  return paths if all(os.path.exists(p) for p in paths) else None
+  return paths if all(os.path.exists(p) and readable(p) for p in paths) else None
 
 
 def read_chunks(paths) -> tuple:

@@ -93,8 +93,17 @@ def recorded_metadata(out_dir: str) -> Optional[dict]:
   manifest = os.path.join(out_dir, "sweep.json")
   if not os.path.exists(manifest):
     return None
-  with open(manifest) as f:
-    return json.load(f)
+  return read_json(manifest)
+
+
+def read_json(path: str):
+  """A JSON file this package wrote; a file that does not parse is refused naming it."""
+  try:
+    with open(path) as f:
+      return json.load(f)
+  except ValueError as error:
+    raise ValueError(f"{path} is not valid JSON ({error}): it was cut short or edited; restore "
+                     "it, or remove it to start the folder anew") from None
 
 
 def stored_config(out_dir: str) -> Optional[dict]:
@@ -142,6 +151,16 @@ def write_parquet(frame: pd.DataFrame, path: str, meta: dict) -> None:
     pq.write_table(table, tmp)
 
 
+def readable(path: str) -> bool:
+  """Whether ``path`` is a whole Parquet file (a copy cut short or a full disk leaves others)."""
+  import pyarrow.parquet as pq
+  try:
+    pq.read_metadata(path)
+  except (OSError, ValueError):
+    return False
+  return True
+
+
 def read_metadata(path: str) -> dict:
   import pyarrow.parquet as pq
   return json.loads(pq.read_schema(path).metadata[META_KEY])
@@ -159,7 +178,13 @@ def read_csv_metadata(path: str) -> dict:
   with open(path) as f:
     first = f.readline()
   prefix = "# swarmjax "
-  return json.loads(first[len(prefix):]) if first.startswith(prefix) else {}
+  if not first.startswith(prefix):
+    return {}
+  try:
+    return json.loads(first[len(prefix):])
+  except ValueError as error:
+    raise ValueError(f"{path}: its first line is not the metadata this package writes "
+                     f"({error}); remove it and run `swarmjax report` to rebuild it") from None
 
 
 def manifest_tables(out_dir: str) -> Optional[list]:

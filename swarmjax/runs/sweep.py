@@ -43,14 +43,16 @@ from swarmjax.runs.storage import (
 
 def run_sweep(config: SweepConfig, out_dir: str, overwrite: bool = False,
               chunk: Optional[int] = None, progress: bool = True, report: bool = True,
-              time_limit: Optional[float] = None) -> str:
+              time_limit: Optional[float] = None, batch: Optional[int] = None) -> str:
   """Runs (or resumes) a sweep into ``out_dir``. Returns how it ended, one of STATUSES:
   "complete" (every table, the summary and the report written), "interrupted" (Ctrl-C),
   "time_limit" (stopped before ``time_limit``), or "waiting" (this process's share is done, other
   processes' chunks are not).
 
   ``time_limit`` (seconds): stop cleanly between chunks before the next would end past it (see
-  ``Deadline``); the same call again carries on.
+  ``Deadline``); the same call again carries on. ``chunk``: trials per chunk (a file, the unit
+  of resuming); ``batch``: trials per compiled batch (``chunks.auto_batch``), which fixes a
+  trial's numbers on a device.
 
   Under ``jax.distributed`` (several processes, see ``swarmjax.cli``), process ``p`` of ``P`` runs
   the chunks ``k`` with ``k % P == p`` on its own devices; whichever process finds a setup's
@@ -70,14 +72,14 @@ def run_sweep(config: SweepConfig, out_dir: str, overwrite: bool = False,
   with _lock(out_dir, n_processes), _interruptible(deadline):
     if overwrite:
       clear_sweep(out_dir)
-    return _run_locked(config, out_dir, chunk, progress, report, time_limit, deadline, process,
-                       n_processes)
+    return _run_locked(config, out_dir, chunk, batch, progress, report, time_limit, deadline,
+                       process, n_processes)
 
 
 STATUSES = ("complete", "interrupted", "time_limit", "waiting")
 
 
-def _run_locked(config, out_dir, chunk, progress, report, time_limit, deadline, process,
+def _run_locked(config, out_dir, chunk, batch, progress, report, time_limit, deadline, process,
                 n_processes) -> str:
   manifest = os.path.join(out_dir, "sweep.json")
   if not os.path.exists(manifest):
@@ -104,7 +106,7 @@ def _run_locked(config, out_dir, chunk, progress, report, time_limit, deadline, 
         pending.append(task)
     if pending:
       run_tasks(pending, config.physics, config.steps, bar, deadline, chunk, process,
-                n_processes)
+                n_processes, batch)
       for task in pending:
         _merge_if_complete(task, config, out_dir)
     if deadline.interrupted:
@@ -235,6 +237,7 @@ def _merge_if_complete(task: Task, config: SweepConfig, out_dir: str) -> bool:
   merged, metas = read_chunks(paths)
   write_parquet(merged, final, metadata(
       config, setup_id=task.name, chunk=planned_size(task.chunk_dir),
+      chunk_batches=[m.get("batch") for m in metas],
       compile_s=max(m["compile_s"] for m in metas), run_s=sum(m["run_s"] for m in metas),
       devices=_union(m.get("devices", []) for m in metas),
       commits=_union(m.get("commits", []) for m in metas)))

@@ -1,0 +1,79 @@
+"""One trial of a sweep folder run again alone, at the batch size its chunk ran with: on the
+device that ran it, the replayed row equals the recorded one to the bit (chunks.auto_batch says
+why), and its trace can be drawn."""
+
+import os
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pandas as pd
+
+from swarmjax.checks import require
+from swarmjax.runs.design import SweepConfig
+from swarmjax.runs.frames import outcome_frame
+from swarmjax.runs.storage import read_metadata, recorded_metadata
+from swarmjax.sim.batch import compiled_batch, validate_batch
+from swarmjax.sim.knobs import knobs
+
+
+def recorded_trial(out_dir: str, setup_id: str, p_expl_chain: float, p_chain_expl: float,
+                   seed: int) -> tuple:
+  """(config, setup spec, recorded row, batch size its chunk ran with or None) of one trial."""
+  recorded = recorded_metadata(out_dir)
+  require(recorded is not None, f"{out_dir!r} has no sweep.json: not a sweep folder")
+  config = SweepConfig.from_json(recorded["config"])
+  specs = {spec.setup_id: spec for spec in config.setups()}
+  require(setup_id in specs, f"{out_dir!r} has no setup {setup_id!r}; it has "
+          f"{', '.join(specs)}")
+  path = os.path.join(out_dir, f"{setup_id}.parquet")
+  require(os.path.exists(path), f"{path} is not written yet (the setup is unfinished)")
+  table, meta = pd.read_parquet(path), read_metadata(path)
+  hit = np.flatnonzero(np.isclose(table.p_expl_chain, p_expl_chain, rtol=1e-9, atol=0)
+                       & np.isclose(table.p_chain_expl, p_chain_expl, rtol=1e-9, atol=0)
+                       & (table.seed == seed))
+  require(len(hit) == 1, f"{path} has no trial at P expl->chain {p_expl_chain:g}, P chain->expl "
+          f"{p_chain_expl:g}, seed {seed}")
+  batches = meta.get("chunk_batches")
+  batch = batches[hit[0] // meta["chunk"]] if batches else None
+  return config, specs[setup_id], table.iloc[hit[0]], batch
+
+
+def replay(out_dir: str, setup_id: str, p_expl_chain: float, p_chain_expl: float, seed: int,
+           batch=None, record: bool = False) -> tuple:
+  """(recorded row, replayed row, trace of the trial or None, batch size used). ``batch``: the
+  size to run at where the table does not record it (tables written before batches were fixed
+  cannot be replayed to the bit)."""
+  config, spec, row, recorded_batch = recorded_trial(out_dir, setup_id, p_expl_chain,
+                                                     p_chain_expl, seed)
+  size = recorded_batch or batch or 1
+  setup = spec.setup()
+  seeds, p_ec, p_ce = validate_batch(setup, config.params, np.full(size, seed),
+                                     np.full(size, p_expl_chain), np.full(size, p_chain_expl),
+                                     config.steps)
+  k = jax.tree_util.tree_map(jnp.asarray, knobs([spec.strategy] * size, config.model, p_ec, p_ce))
+  mjx_model, fn = compiled_batch(setup, config.params, config.physics, config.steps)
+  outcome, _ = fn.lower(mjx_model, jnp.asarray(seeds), k).compile()(mjx_model,
+                                                                      jnp.asarray(seeds), k)
+  outcome = jax.tree_util.tree_map(lambda x: np.asarray(x)[:1], outcome)
+  again = outcome_frame(setup, [row.seed], [row.p_expl_chain], [row.p_chain_expl], outcome,
+                        prey_label_cm=spec.prey_label_cm, experiment=spec.experiment).iloc[0]
+  trace = None
+  if record:
+    mjx_model, traced = compiled_batch(setup, config.params, config.physics, config.steps,
+                                       record=True)
+    _, trace = traced(mjx_model, jnp.asarray(seeds[:1]), jax.tree_util.tree_map(
+        lambda x: x[:1], k))
+    trace = jax.tree_util.tree_map(lambda x: np.asarray(x)[0], trace)
+  return row, again, trace, size
+
+
+def differences(recorded: pd.Series, again: pd.Series) -> list:
+  """(column, recorded, replayed) for every column where the two rows differ (NaN equals NaN)."""
+  out = []
+  for column in recorded.index:
+    a, b = recorded[column], again[column]
+    same = bool(a == b) or bool(pd.isna(a) and pd.isna(b))
+    if not same:
+      out.append((column, a, b))
+  return out
