@@ -476,3 +476,28 @@ def test_a_truncated_chunk_is_reported_set_aside_and_computed_again(tmp_path, re
   assert "set aside" in err and os.path.exists(path + ".corrupt") is False  # gone with .chunks
   pd.testing.assert_frame_equal(
       pd.read_parquet(os.path.join(out, "chain_formation-moving-n3.parquet")), reference)
+
+
+def test_shards_merge_into_the_unsharded_tables_and_other_designs_are_refused(tmp_path, capsys):
+  base = ["sweep", "--experiment", "chain_formation", "--strategy", "moving,static", "--robots",
+          "3", "--grid", "0.1,1.0", "--seeds", "0-4", "--steps", "100", "--no-report", "--quiet"]
+  whole = str(tmp_path / "whole")
+  assert main([*base, "--out", whole]) == 0
+  shards = [str(tmp_path / f"shard{i}") for i in range(3)]
+  for i, out in enumerate(shards):
+    assert main([*base, "--shard", f"{i}/3", "--out", out]) == 0
+  assert main(["check", shards[1]]) == 0  # each shard is a sweep of its own seeds (1 and 4)
+  merged = str(tmp_path / "merged")
+  assert main(["merge", merged, shards[2], shards[0], shards[1], "--no-report"]) == 0
+  for name in ("chain_formation-moving-n3", "chain_formation-static-n3"):
+    pd.testing.assert_frame_equal(pd.read_parquet(os.path.join(merged, f"{name}.parquet")),
+                                  pd.read_parquet(os.path.join(whole, f"{name}.parquet")))
+  assert main(["check", merged]) == 0
+  assert storage.stored_config(merged) == storage.stored_config(whole)
+  capsys.readouterr()
+  assert main(["merge", str(tmp_path / "m2"), shards[0], shards[1]]) == 2
+  assert "each of 0..2 is needed once" in capsys.readouterr().err
+  other = str(tmp_path / "other")
+  assert main([*base, "--steps", "50", "--shard", "2/3", "--out", other]) == 0
+  assert main(["merge", str(tmp_path / "m3"), shards[0], shards[1], other]) == 2
+  assert "ran another design" in capsys.readouterr().err

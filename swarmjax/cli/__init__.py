@@ -90,6 +90,11 @@ def build_parser() -> argparse.ArgumentParser:
   sweep.add_argument("--time-limit", type=float, metavar="SECONDS",
                      help="stop cleanly between chunks before the next one would end past this "
                           "many seconds (for wall-time-limited jobs; rerun to carry on)")
+  sweep.add_argument("--shard", metavar="I/K",
+                     help="run share I of K of the design into its own --out: every setup and "
+                     "cell, the seeds at positions I, I+K, I+2K, ... of the seed list (for job "
+                     "arrays or machines without a shared filesystem); `swarmjax merge` joins "
+                     "the K folders")
   sweep.add_argument("--no-report", action="store_true", help="skip the figures at the end")
   sweep.add_argument("--coordinator", metavar="HOST:PORT",
                      help="jax.distributed coordinator, to share the sweep among several "
@@ -99,6 +104,12 @@ def build_parser() -> argparse.ArgumentParser:
   sweep.add_argument("--process-id", type=int, default=0,
                      help="this process's index, with --coordinator (default: %(default)s)")
   sweep.add_argument("--quiet", action="store_true", help="no progress output")
+
+  merge = sub.add_parser("merge", help="join the folders of a design's --shard runs into one "
+                         "sweep folder, as if it had run unsharded")
+  merge.add_argument("out", help="new folder for the whole design")
+  merge.add_argument("shards", nargs="+", help="the K shard folders (any order)")
+  merge.add_argument("--no-report", action="store_true", help="skip the figures")
 
   report = sub.add_parser("report", help="figures and report.md from a sweep folder's tables")
   report.add_argument("dir", help="sweep output folder")
@@ -224,6 +235,15 @@ def sweep_config(args):
   return SweepConfig(params=params, physics=physics, model=model, **values)
 
 
+def parse_shard(text: str) -> tuple:
+  """'I/K' -> (I, K)."""
+  index, sep, count = text.partition("/")
+  try:
+    return int(index), int(count)
+  except ValueError:
+    raise ValueError(f"--shard {text!r}: expected I/K, e.g. 0/4") from None
+
+
 def start_distributed(args) -> None:
   """Joins a jax.distributed job when --coordinator is given (before any computation)."""
   if args.coordinator is None:
@@ -270,11 +290,15 @@ def main(argv=None) -> int:
   try:
     if args.command == "sweep":
       from swarmjax.runs.sweep import run_sweep
-      config = sweep_config(args)
+      config, shard = sweep_config(args), None
+      if args.shard is not None:
+        index, count = parse_shard(args.shard)
+        shard = {"index": index, "count": count, "design_seeds": list(config.seeds)}
+        config = config.shard(index, count)
       start_distributed(args)
       status = run_sweep(config, args.out, overwrite=args.overwrite, chunk=args.chunk,
                          progress=not args.quiet, report=not args.no_report,
-                         time_limit=args.time_limit, batch=args.batch)
+                         time_limit=args.time_limit, batch=args.batch, shard=shard)
       if status == "complete":
         print(f"tables and figures in {args.out}")
       else:
@@ -287,6 +311,11 @@ def main(argv=None) -> int:
       refuse_committed([os.path.join(args.dir, "report.md"), os.path.join(args.dir, "figures")],
                        args.overwrite)
       print(write_report(args.dir))
+    elif args.command == "merge":
+      from swarmjax.runs.merge import merge_shards
+      design = merge_shards(args.shards, args.out, report=not args.no_report)
+      print(f"{len(args.shards)} shards joined: {len(design.setups())} setups x "
+            f"{len(design.trials())} trials in {args.out}")
     elif args.command == "check":
       return check(args.dir, args.partial)
     elif args.command == "compare":

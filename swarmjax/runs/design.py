@@ -154,6 +154,16 @@ class SweepConfig:
     return [spec for name, e in EXPERIMENTS.items() if name in self.experiments
             for spec in e.specs(self, name)]
 
+  def shard(self, index: int, count: int) -> "SweepConfig":
+    """Share ``index`` of ``count`` of this design (``swarmjax sweep --shard I/K``): every setup
+    and cell, and the seeds at positions index, index + count, ... of the seed list; the shards
+    of one design are disjoint, cover it, and ``swarmjax merge`` joins them."""
+    _require(isinstance(count, int) and count >= 1 and isinstance(index, int)
+             and 0 <= index < count, f"--shard I/K needs 0 <= I < K, got {index}/{count}")
+    _require(count <= len(self.seeds), f"--shard {index}/{count}: {len(self.seeds)} seeds cannot "
+             f"make {count} shards")
+    return dataclasses.replace(self, seeds=self.seeds[index::count])
+
   def trials(self) -> pd.DataFrame:
     """Canonical trial order of every setup: p_expl_chain, then p_chain_expl, then seed."""
     grid = np.asarray(self.grid, float)

@@ -35,7 +35,7 @@ def recorded_trial(out_dir: str, setup_id: str, p_expl_chain: float, p_chain_exp
   require(len(hit) == 1, f"{path} has no trial at P expl->chain {p_expl_chain:g}, P chain->expl "
           f"{p_chain_expl:g}, seed {seed}")
   batches = meta.get("chunk_batches")
-  batch = batches[hit[0] // meta["chunk"]] if batches else None
+  batch = meta.get("batch") or (batches[hit[0] // meta["chunk"]] if batches else None)
   return config, specs[setup_id], table.iloc[hit[0]], batch
 
 

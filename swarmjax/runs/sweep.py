@@ -43,7 +43,8 @@ from swarmjax.runs.storage import (
 
 def run_sweep(config: SweepConfig, out_dir: str, overwrite: bool = False,
               chunk: Optional[int] = None, progress: bool = True, report: bool = True,
-              time_limit: Optional[float] = None, batch: Optional[int] = None) -> str:
+              time_limit: Optional[float] = None, batch: Optional[int] = None,
+              shard: Optional[dict] = None) -> str:
   """Runs (or resumes) a sweep into ``out_dir``. Returns how it ended, one of STATUSES:
   "complete" (every table, the summary and the report written), "interrupted" (Ctrl-C),
   "time_limit" (stopped before ``time_limit``), or "waiting" (this process's share is done, other
@@ -52,7 +53,9 @@ def run_sweep(config: SweepConfig, out_dir: str, overwrite: bool = False,
   ``time_limit`` (seconds): stop cleanly between chunks before the next would end past it (see
   ``Deadline``); the same call again carries on. ``chunk``: trials per chunk (a file, the unit
   of resuming); ``batch``: trials per compiled batch (``chunks.auto_batch``), which fixes a
-  trial's numbers on a device.
+  trial's numbers on a device. ``shard``: recorded in the manifest of a shard's folder (its
+  index and count and the seeds of the whole design, ``SweepConfig.shard``) for
+  ``swarmjax merge``.
 
   Under ``jax.distributed`` (several processes, see ``swarmjax.cli``), process ``p`` of ``P`` runs
   the chunks ``k`` with ``k % P == p`` on its own devices; whichever process finds a setup's
@@ -73,17 +76,17 @@ def run_sweep(config: SweepConfig, out_dir: str, overwrite: bool = False,
     if overwrite:
       clear_sweep(out_dir)
     return _run_locked(config, out_dir, chunk, batch, progress, report, time_limit, deadline,
-                       process, n_processes)
+                       process, n_processes, shard)
 
 
 STATUSES = ("complete", "interrupted", "time_limit", "waiting")
 
 
 def _run_locked(config, out_dir, chunk, batch, progress, report, time_limit, deadline, process,
-                n_processes) -> str:
+                n_processes, shard) -> str:
   manifest = os.path.join(out_dir, "sweep.json")
   if not os.path.exists(manifest):
-    write_json(metadata(config), manifest)
+    write_json(metadata(config, **({"shard": shard} if shard else {})), manifest)
   devices = jax.local_devices()
   trials = config.trials()
   specs = config.setups()
