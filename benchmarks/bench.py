@@ -3,7 +3,8 @@
     python -m benchmarks.bench --robots 10 --strategy moving --prey-cm 270 --steps 10000 \
         --batch 1024 4096
 
-Writes one JSON per (setup, batch) to --out (default results/bench/) and prints a table.
+Writes one JSON per (setup, batch) to --out (default
+results/tmp/bench/, ignored by git) and prints a table.
 """
 
 import argparse
@@ -124,7 +125,9 @@ def main(argv=None):
   parser.add_argument("--r-init", type=float, default=sj.Params().r_init,
                       help="placement radius (larger swarms need more room)")
   parser.add_argument("--out", default=os.path.join(os.path.dirname(__file__), "..", "results",
-                                                    "bench"))
+                                                    "tmp", "bench"),
+                      help="folder for the JSON (default: %(default)s, ignored by git; a "
+                      "record worth keeping is copied to results/bench/)")
   args = parser.parse_args(argv)
   params = sj.Params(r_init=args.r_init)
   physics = sj.Physics(timestep=params.t_control / args.substeps, substeps=args.substeps,

@@ -2,7 +2,8 @@
 
     JAX_PLATFORMS=cpu python -m benchmarks.bench_reference --robots 10 --steps 1000
 
-Writes a JSON to --out (default results/bench/) and prints one line. Robot-control-steps per
+Writes a JSON to --out (default
+results/tmp/bench/, ignored by git) and prints one line. Robot-control-steps per
 second compare directly with ``bench.py``'s figure for the same setup.
 """
 
@@ -32,7 +33,9 @@ def main(argv=None):
   parser.add_argument("--trials", type=int, default=os.cpu_count())
   parser.add_argument("--processes", type=int, default=os.cpu_count())
   parser.add_argument("--out", default=os.path.join(os.path.dirname(__file__), "..", "results",
-                                                    "bench"))
+                                                    "tmp", "bench"),
+                      help="folder for the JSON (default: %(default)s, ignored by git; a "
+                      "record worth keeping is copied to results/bench/)")
   args = parser.parse_args(argv)
   params, physics = sj.Params(), sj.Physics()
   label = None if args.prey_cm <= 0 else int(args.prey_cm)

@@ -43,7 +43,9 @@ def main(argv=None):
   parser.add_argument("--steps", type=int, default=10_000)
   parser.add_argument("--robots", type=int, default=10)
   parser.add_argument("--out", default=os.path.join(os.path.dirname(__file__), "..", "results",
-                                                    "bench"))
+                                                    "tmp", "bench"),
+                      help="folder for the JSON (default: %(default)s, ignored by git; a "
+                      "record worth keeping is copied to results/bench/)")
   args = parser.parse_args(argv)
   params = sj.Params()
   lever = parse_overrides(args.physics, sj.Physics, "physics")
