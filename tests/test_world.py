@@ -376,3 +376,59 @@ def test_the_prey_distance_spans_the_rims_or_the_centres():
     Setup(10, "static", 0.2).check(centres)
   with pytest.raises(ValueError, match="prey_distance_between"):
     dataclasses.replace(P, prey_distance_between="edges")
+
+
+def _random_pose(n, seed=0, cover=0.3, gap=5e-4):
+  """A random non-overlapping pose of ``n`` robots round the nest (pairs at least ``gap`` apart,
+  a disc that they cover by ``cover``), so that some pairs start inside the contact margin, and
+  random wheel speeds."""
+  rng = np.random.default_rng(seed)
+  radius = np.sqrt(n * P.r_sbot**2 / cover + (P.r_nest + P.r_sbot)**2)
+  centres = []
+  while len(centres) < n:
+    c = rng.uniform(-radius, radius, 2)
+    if (np.linalg.norm(c) <= radius and np.linalg.norm(c) >= P.r_nest + P.r_sbot + gap
+        and all(np.linalg.norm(c - o) >= 2 * P.r_sbot + gap for o in centres)):
+      centres.append(c)
+  pose = np.concatenate([np.array(centres), rng.uniform(-np.pi, np.pi, (n, 1))], 1)
+  return pose.astype(np.float32), rng.uniform(-1, 1, (n, 2)).astype(np.float32)
+
+
+# MuJoCo and MJX store the mass matrix sparse from nv = 60 (20 robots) under opt.jacobian "auto"
+# (mjx's support.is_sparse); build_mjcf sets "dense" so that the closed-form stages read it at
+# every size. 19 and 20 robots straddle that threshold, 70 lies well past it.
+@pytest.mark.parametrize("n_robots", [19, 20, 70])
+def test_the_default_step_is_mjx_s_own_on_both_sides_of_the_sparse_threshold(n_robots):
+  model, fast = world.build_model(Setup(n_robots, "static"), P, PH)
+  _, own = world.build_model(Setup(n_robots, "static"), P, Physics(**MJX_OWN_STEP))
+  assert model.nv == 3 * n_robots and model.opt.jacobian == world.mujoco.mjtJacobian.mjJAC_DENSE
+  assert fast.rest._impl.M.shape == own.rest._impl.M.shape == (model.nv, model.nv)
+  pose, wheels = _random_pose(n_robots)
+
+  @jax.jit  # one compile for both steps: cheaper than two
+  def both(fast, own, pose, wheels):
+    return [world.physics_step(m, world.initial_data(m, pose), wheels, P, physics)
+            for m, physics in ((fast, PH), (own, Physics(**MJX_OWN_STEP)))]
+
+  (ours, gap_ours), (mjx_own, gap_own) = both(fast, own, pose, wheels)
+  assert float(gap_own) < PH.contact_margin  # contact rows acted during the substeps
+  np.testing.assert_allclose(np.asarray(ours.qpos), np.asarray(mjx_own.qpos), atol=1e-6)
+  np.testing.assert_allclose(np.asarray(ours.qvel), np.asarray(mjx_own.qvel), atol=1e-5)
+  np.testing.assert_allclose(float(gap_ours), float(gap_own), atol=1e-6)
+
+
+def test_a_sparse_layout_falls_back_to_mjx_s_own_step(monkeypatch, capsys):
+  # Were MJX to store the mass matrix sparse (the "auto" rule from 20 robots, or a TPU), the fast
+  # stages could not read it: build_model says so in one line and the substep is mjx.step.
+  mjcf = world.build_mjcf
+  monkeypatch.setattr(world, "build_mjcf", lambda *a: mjcf(*a).replace('jacobian="dense"',
+                                                                       'jacobian="sparse"'))
+  model, m = world.build_model(Setup(2, "static"), P, PH)
+  lines = capsys.readouterr().out.strip().splitlines()
+  assert len(lines) == 1 and "running MJX's own step" in lines[0] and "nv = 6" in lines[0]
+  assert not mjx_stages.dense_layout(model) and not mjx_stages.dense_layout(m.model)
+  assert m.rest._impl.M.shape == (model.nC,)  # MJX's own sparse data, no dense matrix written
+  assert mjx_stages.substep_function(PH, m.model) is mjx_stages.mjx.step
+  assert mjx_stages.substep_function(PH) is not mjx_stages.mjx.step
+  assert world.mujoco.MjModel.from_xml_string(mjcf(Setup(20, "static"), P, PH)).opt.jacobian == (
+      world.mujoco.mjtJacobian.mjJAC_DENSE)

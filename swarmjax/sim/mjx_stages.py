@@ -19,7 +19,7 @@ from swarmjax.sim.physics import Physics
 with contextlib.redirect_stdout(io.StringIO()):  # MJX prints when the optional Warp is absent
   import mujoco
   from mujoco import mjx
-  from mujoco.mjx._src import collision_driver, constraint, forward, smooth, solver
+  from mujoco.mjx._src import collision_driver, constraint, forward, smooth, solver, support
 
 N_ACTUATORS_PER_ROBOT = 3  # forward, lateral, yaw
 
@@ -30,6 +30,14 @@ def mass_matrix(model) -> np.ndarray:
   full = np.zeros((model.nv, model.nv))
   mujoco.mj_fullM(model, data, full)
   return full
+
+
+def dense_layout(model) -> bool:
+  """Whether MJX keeps ``model``'s mass matrix dense ((nv, nv) ``M`` and ``qLD``), the layout
+  every stage here reads and ``with_mass_matrix`` writes. Under ``opt.jacobian`` "auto" MuJoCo and
+  MJX switch to the sparse layout from nv = 60 (and on a TPU at any size, ``support.is_sparse``);
+  ``build_mjcf`` sets "dense", which both honour at every size."""
+  return not support.is_sparse(model)
 
 
 def with_mass_matrix(model, rest):
@@ -237,9 +245,11 @@ TRANSMISSION_STAGES = {"mjx": smooth.transmission, "planar": planar_transmission
 CONSTRAINT_ROW_STAGES = {"mjx": constraint.make_constraint, "planar": planar_constraint}
 
 
-def substep_function(physics: Physics):
-  """The substep ``(mjx_model, data) -> data`` that ``physics`` selects."""
-  if physics.mass_matrix == "recomputed":
+def substep_function(physics: Physics, model=None):
+  """The substep ``(mjx_model, data) -> data`` that ``physics`` selects: MJX's own step where
+  ``model`` (a MuJoCo or MJX model) is given and its layout is not dense (``dense_layout``), as the
+  fast stages could not read it (``world.build_model`` says so when it builds such a model)."""
+  if physics.mass_matrix == "recomputed" or (model is not None and not dense_layout(model)):
     return mjx.step
   return functools.partial(CONSTANT_MASS_STEPS[physics.mass_matrix],
                            transmission=TRANSMISSION_STAGES[physics.transmission],

@@ -25,6 +25,7 @@ import numpy as np
 from swarmjax.sim.mjx_stages import (
   check_diagonal_mass,
   check_planar_constraint,
+  dense_layout,
   substep_function,
   with_mass_matrix,
 )
@@ -95,7 +96,10 @@ def build_mjcf(setup: Setup, params: Params, physics: Physics) -> str:
   {custom}
   <option timestep="{physics.timestep}" gravity="0 0 0" integrator="{physics.integrator}"
     solver="{physics.solver}" iterations="{physics.solver_iterations}"
-    ls_iterations="{physics.ls_iterations}">
+    ls_iterations="{physics.ls_iterations}" jacobian="dense">
+    <!-- The dense layout (an nv x nv mass matrix) at every size: MuJoCo and MJX switch to the
+         sparse one from nv = 60 (20 robots) under the default "auto", which the closed-form
+         stages (swarmjax/sim/mjx_stages.py) do not read. -->
     <!-- No joint has damping, so Euler's implicit damping pass (a second factorisation of the
          mass matrix every step) would change nothing: skip it. -->
     <flag eulerdamp="disable"/>
@@ -139,6 +143,12 @@ def build_model(setup: Setup, params: Params, physics: Physics):
     rows = physics.max_contacts or len(contact_pairs(mjx_model))
     sizes = dict(naconmax=physics.warp_contact_pool, njmax=rows)
   rest = mjx.make_data(model, device=device, impl=physics.impl, **sizes)
+  if physics.mass_matrix != "recomputed" and not dense_layout(model):
+    # build_mjcf asks for the dense layout, so this is a safeguard, not a path taken today.
+    print(f"swarmjax: MJX stores the mass matrix of {setup.n_robots} robots (nv = {model.nv}) "
+          f"sparse, which Physics.mass_matrix={physics.mass_matrix!r} cannot read: running MJX's "
+          "own step (mass_matrix='recomputed', transmission='mjx', constraint='mjx')", flush=True)
+    return model, PhysicsModel(model=mjx_model, rest=rest)
   if physics.mass_matrix == "diagonal":
     check_diagonal_mass(model)
   if physics.constraint == "planar":
@@ -193,7 +203,7 @@ def physics_step(mjx_model: PhysicsModel, data, wheels: jax.Array, params: Param
 
   pairs = contact_pairs(mjx_model.model)
 
-  step = substep_function(physics)
+  step = substep_function(physics, mjx_model.model)
 
   def substep(data, _):
     data = step(mjx_model.model, data)
