@@ -326,11 +326,13 @@ def _wrap(angle):
 
 
 def random_pose(rng, setup: Setup, params: Params):
-  """Uniform non-overlapping placement within r_init of the nest (rejection sampling)."""
+  """Uniform non-overlapping placement within ``params.placement_radius`` of the nest
+  (rejection sampling)."""
   prey = prey_position(setup, params)
+  radius = params.placement_radius(setup.n_robots)
   centres = []
   while len(centres) < setup.n_robots:
-    r, a = params.r_init * math.sqrt(rng.uniform()), 2 * math.pi * rng.uniform()
+    r, a = radius * math.sqrt(rng.uniform()), 2 * math.pi * rng.uniform()
     c = np.array([r * math.cos(a), r * math.sin(a)])
     if np.linalg.norm(c) < params.r_nest + params.r_sbot + 1e-3:
       continue

@@ -174,7 +174,8 @@ class SweepConfig:
     # a config predates read as the code that wrote it ran (config.as_recorded).
     model = Model(**as_recorded(Model, d.pop("model", dataclasses.asdict(Model.v1()))))
     physics = Physics(**as_recorded(Physics, physics))
-    return cls(params=Params(**d.pop("params")), physics=physics, model=model,
+    params = Params(**as_recorded(Params, d.pop("params")))
+    return cls(params=params, physics=physics, model=model,
                **{k: tuple(v) if isinstance(v, list) else v for k, v in d.items()})
 
 

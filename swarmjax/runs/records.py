@@ -1,10 +1,10 @@
 """The one reader of recorded configs: a manifest's JSON back into ``Params``, ``Physics`` and
 ``Model``, as the code that wrote it ran.
 
-A field added to ``Physics`` or ``Model`` after a record was written is absent from it. Where
-the behaviour before the field existed is not the field's default, the record reads with the
-value the older code used (the tables below), so an old folder resumes, rescores and compares as
-it ran rather than with today's defaults.
+A field added to ``Physics``, ``Model`` or ``Params`` after a record was written is absent from
+it. Where the behaviour before the field existed is not the field's default, the record reads
+with the value the older code used (the tables below), so an old folder resumes, rescores and
+compares as it ran rather than with today's defaults.
 """
 
 import dataclasses
@@ -16,6 +16,8 @@ from swarmjax.sim.physics import Physics
 
 # Model fields whose default differs from what the code did before the field existed.
 MODEL_BEFORE_ITS_FIELD = {"joiner_motion": "away"}
+# Params fields likewise: placement kept r_init at every size before r_init_rule.
+PARAMS_BEFORE_ITS_FIELD = {"r_init_rule": "fixed"}
 # Physics fields likewise.
 PHYSICS_BEFORE_ITS_FIELD = {"matmul_precision": "default", "mass_matrix": "recomputed",
                             "transmission": "mjx", "contact_margin": 0.0, "constraint": "mjx",
@@ -23,10 +25,12 @@ PHYSICS_BEFORE_ITS_FIELD = {"matmul_precision": "default", "mass_matrix": "recom
 
 
 def as_recorded(kind, recorded: dict) -> dict:
-  """Every field of ``kind`` (``Model`` or ``Physics``) for a record that may predate some: a
-  field it lacks takes the value the code that wrote it used (``MODEL_BEFORE_ITS_FIELD``,
-  ``PHYSICS_BEFORE_ITS_FIELD``, else the default)."""
-  before = {Model: MODEL_BEFORE_ITS_FIELD, Physics: PHYSICS_BEFORE_ITS_FIELD}[kind]
+  """Every field of ``kind`` (``Model``, ``Physics`` or ``Params``) for a record that may
+  predate some: a field it lacks takes the value the code that wrote it used
+  (``MODEL_BEFORE_ITS_FIELD``, ``PHYSICS_BEFORE_ITS_FIELD``, ``PARAMS_BEFORE_ITS_FIELD``, else the
+  default)."""
+  before = {Model: MODEL_BEFORE_ITS_FIELD, Physics: PHYSICS_BEFORE_ITS_FIELD,
+            Params: PARAMS_BEFORE_ITS_FIELD}[kind]
   return {**dataclasses.asdict(kind()), **before, **recorded}
 
 
@@ -43,7 +47,7 @@ def model_from_json(recorded: dict) -> Model:
 
 
 def params_from_json(recorded: dict) -> Params:
-  return Params(**recorded)
+  return Params(**as_recorded(Params, recorded))
 
 
 def to_json(obj) -> dict:

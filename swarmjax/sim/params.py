@@ -11,6 +11,15 @@ GOAL_SEARCH_LABELS_CM = (180, 225, 270, 315, 360, 405)
 
 
 PREY_DISTANCE_BETWEEN = ("rims", "centres")
+# How the placement disc's radius follows the group (Params.r_init_rule, placement_radius):
+# "fixed" keeps r_init; "scaled" grows it past the thesis's largest group so that the robots
+# cover the disc as much as the thesis's 10 robots cover its 0.5 m disc.
+R_INIT_RULES = ("fixed", "scaled")
+# The thesis's placement (5 and 10 robots within 0.5 m of the nest's centre; section 7 of
+# docs/model.md): the largest group and the cover of its disc, the robots' area over the
+# disc's free annulus (outside r_nest + r_sbot), 10 * 0.059^2 / (0.5^2 - 0.179^2) = 15.97%.
+THESIS_LARGEST_GROUP = 10
+THESIS_PLACEMENT_COVER = 10 * 0.059**2 / (0.50**2 - (0.12 + 0.059)**2)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -52,6 +61,11 @@ class Params:
   camera_colour_noise: float = 0.0
   proximity_noise: float = 0.02  # sd on each activation
   r_init: float = 0.50
+  # How the placement disc grows with the group (R_INIT_RULES, placement_radius): "scaled", the
+  # default, keeps r_init up to the thesis's 10 robots and beyond them widens the disc so that
+  # the robots cover it as the thesis's 10 cover 0.5 m (never below r_init); "fixed" keeps r_init
+  # at every size (a group too crowded for it is refused, Setup.check).
+  r_init_rule: str = "scaled"
   # What the goal-search prey distance spans (PREY_DISTANCE_BETWEEN): the thesis's formula
   # n*d_chain + (n-1)*r_sbot + d_camera is the reach of n aligned members from the nest's rim to
   # the prey's rim under the perceived-distance reading ("rims"); the thesis says only that the
@@ -76,6 +90,8 @@ class Params:
     require(self.prey_distance_between in PREY_DISTANCE_BETWEEN,
             f"prey_distance_between must be one of {', '.join(PREY_DISTANCE_BETWEEN)}, got "
             f"{self.prey_distance_between!r}")
+    require(self.r_init_rule in R_INIT_RULES,
+            f"r_init_rule must be one of {', '.join(R_INIT_RULES)}, got {self.r_init_rule!r}")
     require(self.r_init > self.r_nest + self.r_sbot,
              f"r_init ({self.r_init}) must exceed r_nest + r_sbot ({self.r_nest + self.r_sbot})")
 
@@ -88,6 +104,17 @@ class Params:
     """The same parameters with every noise level set to zero."""
     return dataclasses.replace(self, camera_distance_noise=0.0, camera_colour_noise=0.0,
                                proximity_noise=0.0)
+
+  def placement_radius(self, n_robots: int) -> float:
+    """Radius (m) of the disc round the nest's centre where ``n_robots`` start
+    (``r_init_rule``): ``r_init``, or under "scaled" for more than THESIS_LARGEST_GROUP robots
+    the larger of ``r_init`` and the radius at which they cover the disc's free annulus by
+    THESIS_PLACEMENT_COVER, sqrt((r_nest + r_sbot)^2 + n r_sbot^2 / cover)."""
+    if self.r_init_rule == "fixed" or n_robots <= THESIS_LARGEST_GROUP:
+      return self.r_init
+    inner = self.r_nest + self.r_sbot
+    scaled = (inner**2 + n_robots * self.r_sbot**2 / THESIS_PLACEMENT_COVER) ** 0.5
+    return max(self.r_init, scaled)
 
   def prey_distance(self, chain_length: int) -> float:
     """The thesis's prey distance for ``chain_length`` members: nest edge to prey edge that a

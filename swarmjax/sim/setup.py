@@ -8,6 +8,10 @@ from swarmjax.checks import require
 from swarmjax.sim.model import STRATEGIES
 from swarmjax.sim.params import Params
 
+# The most of the placement disc's free annulus the robots may cover (random sequential placement
+# jams near 55%); the thesis's 10 robots within 0.5 m cover 16% (params.THESIS_PLACEMENT_COVER).
+MAX_PLACEMENT_COVER = 0.35
+
 
 @dataclasses.dataclass(frozen=True)
 class Setup:
@@ -48,13 +52,17 @@ class Setup:
       require(self.prey_distance > params.r_nest + params.r_prey,
               f"a prey {self.prey_distance} m from the nest's centre to its own overlaps the nest "
               f"(r_nest + r_prey = {params.r_nest + params.r_prey} m)")
-    free_area = math.pi * (params.r_init**2 - (params.r_nest + params.r_sbot)**2)
+    radius = params.placement_radius(self.n_robots)
+    free_area = math.pi * (radius**2 - (params.r_nest + params.r_sbot)**2)
     robot_area = self.n_robots * math.pi * params.r_sbot**2
     # Random sequential placement jams near 55% cover; stay well below it.
-    require(robot_area <= 0.35 * free_area,
+    disc = (f"r_init={params.r_init} m" if radius == params.r_init else
+            f"{radius:.3f} m (r_init={params.r_init} m, r_init_rule={params.r_init_rule!r})")
+    require(robot_area <= MAX_PLACEMENT_COVER * free_area,
              f"{self.n_robots} robots of radius {params.r_sbot} m do not fit at random within "
-             f"r_init={params.r_init} m of the nest (cover {robot_area / free_area:.0%} > 35%); "
-             "raise r_init")
+             f"{disc} of the nest (cover {robot_area / free_area:.0%} > "
+             f"{MAX_PLACEMENT_COVER:.0%}); raise r_init"
+             + (" or set r_init_rule='scaled'" if params.r_init_rule == "fixed" else ""))
 
 
 def setup_id(experiment: str, strategy: str, n_robots: int,

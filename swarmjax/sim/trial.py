@@ -115,12 +115,14 @@ class Carry(NamedTuple):
 
 
 def place_robots(key, w: World):
-  """Uniform random non-overlapping placement within ``r_init`` of the nest centre.
+  """Uniform random non-overlapping placement within ``Params.placement_radius`` (``r_init``,
+  or wider for a large group under ``r_init_rule="scaled"``) of the nest centre.
 
   Returns (pose (n, 3), failed) where ``failed`` is True if some robot found no free spot among
   its candidates (``Setup.check`` rules out crowded setups before any compute).
   """
   p, n = w.params, w.n_robots
+  radius = p.placement_radius(n)
   k_pos, k_heading = jax.random.split(key)
   robot_keys = jax.random.split(k_pos, n)
   nest, prey = w.static_centres()
@@ -129,7 +131,7 @@ def place_robots(key, w: World):
   def place(i, carry):
     centres, failed = carry
     k_r, k_a = jax.random.split(robot_keys[i])
-    r = p.r_init * jnp.sqrt(jax.random.uniform(k_r, (PLACEMENT_CANDIDATES,)))
+    r = radius * jnp.sqrt(jax.random.uniform(k_r, (PLACEMENT_CANDIDATES,)))
     a = 2 * jnp.pi * jax.random.uniform(k_a, (PLACEMENT_CANDIDATES,))
     cand = jnp.stack([r * jnp.cos(a), r * jnp.sin(a)], -1) + nest
     to_static = jnp.linalg.norm(cand[:, None] - jnp.stack([nest, prey])[None], axis=-1)
