@@ -412,3 +412,15 @@ def test_an_experiment_is_one_record(tmp_path, reference, monkeypatch):
   pd.testing.assert_frame_equal(table[same], reference[same])
   assert check_sweep(out).ok, check_sweep(out).problems
   assert "## crowd" in open(os.path.join(out, "report.md")).read()
+
+
+def test_twenty_robots_run_through_the_command_line(tmp_path, capsys):
+  # 20 robots are nv = 60, where MuJoCo's "auto" layout turns sparse (the scene asks for dense):
+  # the default physics runs them, and the folder checks.
+  out = str(tmp_path / "n20")
+  assert main(["sweep", "--experiment", "chain_formation", "--strategy", "moving", "--robots",
+               "20", "--seeds", "0-1", "--steps", "3", "--grid", "0.01", "--out", out,
+               "--no-report"]) == 0
+  table = pd.read_parquet(os.path.join(out, "chain_formation-moving-n20.parquet"))
+  assert len(table) == 2 and not table["placement_failed"].any()
+  assert main(["check", out]) == 0
