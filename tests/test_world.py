@@ -432,3 +432,20 @@ def test_a_sparse_layout_falls_back_to_mjx_s_own_step(monkeypatch, capsys):
   assert mjx_stages.substep_function(PH) is not mjx_stages.mjx.step
   assert world.mujoco.MjModel.from_xml_string(mjcf(Setup(20, "static"), P, PH)).opt.jacobian == (
       world.mujoco.mjtJacobian.mjJAC_DENSE)
+
+
+def test_the_mass_matrix_is_read_without_colliding_the_robots_at_rest():
+  # At qpos0 every robot sits at the origin: mj_forward would collide every pair (5,050 contacts
+  # for 100 robots) and overflow MuJoCo's arena. The matrix alone is mj_forward's, bit for bit.
+  def mjcf_model(n):
+    return world.mujoco.MjModel.from_xml_string(world.build_mjcf(Setup(n, "static"), P, PH))
+
+  model = mjcf_model(10)
+  data = world.mujoco.MjData(model)
+  world.mujoco.mj_forward(model, data)
+  full = np.zeros((model.nv, model.nv))
+  world.mujoco.mj_fullM(model, data, full)
+  np.testing.assert_array_equal(mjx_stages.mass_matrix(model), full)
+  big = mjcf_model(100)
+  mjx_stages.check_diagonal_mass(big)
+  np.testing.assert_array_equal(np.diag(mjx_stages.mass_matrix(big))[:3], np.diag(full)[:3])

@@ -24,9 +24,14 @@ with contextlib.redirect_stdout(io.StringIO()):  # MJX prints when the optional 
 N_ACTUATORS_PER_ROBOT = 3  # forward, lateral, yaw
 
 def mass_matrix(model) -> np.ndarray:
-  """(nv, nv) joint-space mass matrix of ``model`` at ``qpos0``, from MuJoCo C."""
+  """(nv, nv) joint-space mass matrix of ``model`` at ``qpos0``, from MuJoCo C: kinematics,
+  centres of mass and the matrix alone. Not ``mj_forward``: at ``qpos0`` every robot sits at the
+  origin, so collision would find every pair touching (5,050 contacts for 100 robots) and
+  overflow MuJoCo's arena, fatally at some sizes."""
   data = mujoco.MjData(model)
-  mujoco.mj_forward(model, data)
+  mujoco.mj_kinematics(model, data)
+  mujoco.mj_comPos(model, data)
+  mujoco.mj_makeM(model, data)
   full = np.zeros((model.nv, model.nv))
   mujoco.mj_fullM(model, data, full)
   return full
