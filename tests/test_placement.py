@@ -76,15 +76,19 @@ def test_an_unknown_rule_is_refused():
     Params(r_init_rule="grows")
 
 
-def test_records_without_the_rule_read_as_the_fixed_disc_they_ran_on():
+def test_records_without_the_rule_read_as_the_disc_they_ran_on():
+  # Groups above 10 ran on the fixed disc; up to 10 both rules place alike, and the record reads
+  # with today's default so that it compares equal to today's config.
   recorded = dataclasses.asdict(P)
   del recorded["r_init_rule"]
-  assert params_from_json(recorded).r_init_rule == "fixed"
-  config = SweepConfig(strategies=("moving",), robots=(5,), seeds=(0,), steps=1, grid=(0.01,),
-                       experiments=("chain_formation",)).to_json()
-  del config["params"]["r_init_rule"]
-  assert SweepConfig.from_json(config).params.r_init_rule == "fixed"
-  assert params_from_json(dataclasses.asdict(P)) == P
+  assert params_from_json(recorded, (5, 20)).r_init_rule == "fixed"
+  assert params_from_json(recorded, (5, 10)) == params_from_json(recorded) == P
+  for robots, rule in (((5, 10), "scaled"), ((5, 15), "fixed")):
+    config = SweepConfig(strategies=("moving",), robots=robots, seeds=(0,), steps=1,
+                         grid=(0.01,), experiments=("chain_formation",)).to_json()
+    del config["params"]["r_init_rule"]
+    assert SweepConfig.from_json(config).params.r_init_rule == rule
+  assert params_from_json(dataclasses.asdict(FIXED), (5,)) == FIXED
 
 
 def test_the_reference_places_a_large_group_on_the_scaled_disc():

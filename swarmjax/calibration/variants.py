@@ -153,6 +153,7 @@ class CalibrationConfig:
     return cls(variants=tuple(Variant.from_json(v) for v in d["variants"]),
                strategies=tuple(d["strategies"]), robots=tuple(d["robots"]),
                grid=tuple(d["grid"]), seeds=tuple(d["seeds"]), steps=int(d["steps"]),
-               params=params_from_json(d["params"]), physics=physics_from_json(d["physics"]))
+               params=params_from_json(d["params"], d["robots"]),
+               physics=physics_from_json(d["physics"]))
 
 

@@ -16,7 +16,7 @@ import numpy as np
 import pandas as pd
 
 from swarmjax.checks import check_probabilities, require
-from swarmjax.runs.records import as_recorded
+from swarmjax.runs.records import as_recorded, params_from_json
 from swarmjax.sim.model import STRATEGIES, Model
 from swarmjax.sim.params import GOAL_SEARCH_LABELS_CM, GRID_PROBABILITIES, Params
 from swarmjax.sim.physics import Physics
@@ -174,7 +174,8 @@ class SweepConfig:
     # a config predates read as the code that wrote it ran (config.as_recorded).
     model = Model(**as_recorded(Model, d.pop("model", dataclasses.asdict(Model.v1()))))
     physics = Physics(**as_recorded(Physics, physics))
-    params = Params(**as_recorded(Params, d.pop("params")))
+    robots = (*d.get("robots", cls.robots), d.get("goal_robots", cls.goal_robots))
+    params = params_from_json(d.pop("params"), robots)
     return cls(params=params, physics=physics, model=model,
                **{k: tuple(v) if isinstance(v, list) else v for k, v in d.items()})
 

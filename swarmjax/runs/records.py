@@ -11,12 +11,14 @@ import dataclasses
 import json
 
 from swarmjax.sim.model import Model
-from swarmjax.sim.params import Params
+from swarmjax.sim.params import THESIS_LARGEST_GROUP, Params
 from swarmjax.sim.physics import Physics
 
 # Model fields whose default differs from what the code did before the field existed.
 MODEL_BEFORE_ITS_FIELD = {"joiner_motion": "away"}
-# Params fields likewise: placement kept r_init at every size before r_init_rule.
+# Params fields likewise, for a record of groups where the field changes what runs: placement
+# kept r_init at every size before r_init_rule, and both rules place up to
+# THESIS_LARGEST_GROUP robots alike (params_from_json).
 PARAMS_BEFORE_ITS_FIELD = {"r_init_rule": "fixed"}
 # Physics fields likewise.
 PHYSICS_BEFORE_ITS_FIELD = {"matmul_precision": "default", "mass_matrix": "recomputed",
@@ -25,12 +27,10 @@ PHYSICS_BEFORE_ITS_FIELD = {"matmul_precision": "default", "mass_matrix": "recom
 
 
 def as_recorded(kind, recorded: dict) -> dict:
-  """Every field of ``kind`` (``Model``, ``Physics`` or ``Params``) for a record that may
-  predate some: a field it lacks takes the value the code that wrote it used
-  (``MODEL_BEFORE_ITS_FIELD``, ``PHYSICS_BEFORE_ITS_FIELD``, ``PARAMS_BEFORE_ITS_FIELD``, else the
-  default)."""
-  before = {Model: MODEL_BEFORE_ITS_FIELD, Physics: PHYSICS_BEFORE_ITS_FIELD,
-            Params: PARAMS_BEFORE_ITS_FIELD}[kind]
+  """Every field of ``kind`` (``Model`` or ``Physics``) for a record that may predate some: a
+  field it lacks takes the value the code that wrote it used (``MODEL_BEFORE_ITS_FIELD``,
+  ``PHYSICS_BEFORE_ITS_FIELD``, else the default)."""
+  before = {Model: MODEL_BEFORE_ITS_FIELD, Physics: PHYSICS_BEFORE_ITS_FIELD}[kind]
   return {**dataclasses.asdict(kind()), **before, **recorded}
 
 
@@ -46,8 +46,13 @@ def model_from_json(recorded: dict) -> Model:
   return Model(**as_recorded(Model, recorded))
 
 
-def params_from_json(recorded: dict) -> Params:
-  return Params(**as_recorded(Params, recorded))
+def params_from_json(recorded: dict, robots=()) -> Params:
+  """``Params`` of a record of groups of ``robots``: a field it lacks takes the value the code
+  that wrote it used (``PARAMS_BEFORE_ITS_FIELD``) where some group is larger than
+  THESIS_LARGEST_GROUP, and the default elsewhere, where the two give the same runs (so a
+  record of the thesis's sizes compares equal to today's config)."""
+  large = max(robots, default=0) > THESIS_LARGEST_GROUP
+  return Params(**{**(PARAMS_BEFORE_ITS_FIELD if large else {}), **recorded})
 
 
 def to_json(obj) -> dict:
