@@ -236,7 +236,8 @@ BAD = [
     (["--strategy", "wandering"], "unknown strategy"),
     (["--experiment", "flocking"], "unknown experiment"),
     (["--robots", "0"], ">= 1"),
-    (["--robots", "80"], "do not fit"),
+    (["--robots", "80", "--param", "r_init_rule=fixed"], "do not fit"),
+    (["--param", "r_init_rule=grows"], "r_init_rule must be one of"),
     (["--steps", "0"], "steps"),
     (["--steps", "-5"], "steps"),
     (["--prey-distance", "0"], "outside the nest"),
@@ -501,3 +502,15 @@ def test_shards_merge_into_the_unsharded_tables_and_other_designs_are_refused(tm
   assert main([*base, "--steps", "50", "--shard", "2/3", "--out", other]) == 0
   assert main(["merge", str(tmp_path / "m3"), shards[0], shards[1], other]) == 2
   assert "ran another design" in capsys.readouterr().err
+
+
+def test_twenty_robots_run_through_the_command_line(tmp_path, capsys):
+  # 20 robots are nv = 60, where MuJoCo's "auto" layout turns sparse (the scene asks for dense):
+  # the default physics runs them, and the folder checks.
+  out = str(tmp_path / "n20")
+  assert main(["sweep", "--experiment", "chain_formation", "--strategy", "moving", "--robots",
+               "20", "--seeds", "0-1", "--steps", "3", "--grid", "0.01", "--out", out,
+               "--no-report"]) == 0
+  table = pd.read_parquet(os.path.join(out, "chain_formation-moving-n20.parquet"))
+  assert len(table) == 2 and not table["placement_failed"].any()
+  assert main(["check", out]) == 0

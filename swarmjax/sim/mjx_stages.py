@@ -19,17 +19,30 @@ from swarmjax.sim.physics import Physics
 with contextlib.redirect_stdout(io.StringIO()):  # MJX prints when the optional Warp is absent
   import mujoco
   from mujoco import mjx
-  from mujoco.mjx._src import collision_driver, constraint, forward, smooth, solver
+  from mujoco.mjx._src import collision_driver, constraint, forward, smooth, solver, support
 
 N_ACTUATORS_PER_ROBOT = 3  # forward, lateral, yaw
 
 def mass_matrix(model) -> np.ndarray:
-  """(nv, nv) joint-space mass matrix of ``model`` at ``qpos0``, from MuJoCo C."""
+  """(nv, nv) joint-space mass matrix of ``model`` at ``qpos0``, from MuJoCo C: kinematics,
+  centres of mass and the matrix alone. Not ``mj_forward``: at ``qpos0`` every robot sits at the
+  origin, so collision would find every pair touching (5,050 contacts for 100 robots) and
+  overflow MuJoCo's arena, fatally at some sizes."""
   data = mujoco.MjData(model)
-  mujoco.mj_forward(model, data)
+  mujoco.mj_kinematics(model, data)
+  mujoco.mj_comPos(model, data)
+  mujoco.mj_makeM(model, data)
   full = np.zeros((model.nv, model.nv))
   mujoco.mj_fullM(model, data, full)
   return full
+
+
+def dense_layout(model) -> bool:
+  """Whether MJX keeps ``model``'s mass matrix dense ((nv, nv) ``M`` and ``qLD``), the layout
+  every stage here reads and ``with_mass_matrix`` writes. Under ``opt.jacobian`` "auto" MuJoCo and
+  MJX switch to the sparse layout from nv = 60 (and on a TPU at any size, ``support.is_sparse``);
+  ``build_mjcf`` sets "dense", which both honour at every size."""
+  return not support.is_sparse(model)
 
 
 def with_mass_matrix(model, rest):
@@ -237,9 +250,11 @@ TRANSMISSION_STAGES = {"mjx": smooth.transmission, "planar": planar_transmission
 CONSTRAINT_ROW_STAGES = {"mjx": constraint.make_constraint, "planar": planar_constraint}
 
 
-def substep_function(physics: Physics):
-  """The substep ``(mjx_model, data) -> data`` that ``physics`` selects."""
-  if physics.mass_matrix == "recomputed":
+def substep_function(physics: Physics, model=None):
+  """The substep ``(mjx_model, data) -> data`` that ``physics`` selects: MJX's own step where
+  ``model`` (a MuJoCo or MJX model) is given and its layout is not dense (``dense_layout``), as the
+  fast stages could not read it (``world.build_model`` says so when it builds such a model)."""
+  if physics.mass_matrix == "recomputed" or (model is not None and not dense_layout(model)):
     return mjx.step
   return functools.partial(CONSTANT_MASS_STEPS[physics.mass_matrix],
                            transmission=TRANSMISSION_STAGES[physics.transmission],
