@@ -18,7 +18,7 @@ import pandas as pd
 
 from swarmjax.analysis.summary import summarize
 from swarmjax.runs import schema
-from swarmjax.runs.design import EXPERIMENTS, SweepConfig
+from swarmjax.runs.design import SweepConfig
 from swarmjax.runs.storage import (
   normalized_config,
   read_csv_metadata,
@@ -140,7 +140,7 @@ def _check_table(frame: pd.DataFrame, spec, config: SweepConfig, expected: pd.Da
   finals = good[[f"final_{s.name.lower()}" for s in State]].sum(axis=1)
   if not (finals == spec.n_robots).all():
     problems.append("final state counts do not add up to the robot count")
-  if not EXPERIMENTS[spec.experiment].has_prey and good["success"].any():
+  if not spec.has_prey and good["success"].any():
     problems.append("success recorded without a prey")
   return problems
 

@@ -55,7 +55,7 @@ def summarize(trials: pd.DataFrame) -> pd.DataFrame:
     row["success_rate"] = successes / len(good) if len(good) else math.nan
     row["success_low95"], row["success_high95"] = (
         float(v) for v in wilson_interval(successes, len(good)))
-    if not EXPERIMENTS[row["experiment"]].has_prey:  # nothing to succeed at
+    if pd.isna(row["prey_distance_cm"]):  # no prey: nothing to succeed at
       for column in GOAL_COLUMNS:
         row[column] = math.nan
     row["max_penetration_m"] = group["max_penetration_m"].max()

@@ -10,7 +10,7 @@ import sys
 from swarmjax import __version__ as VERSION
 from swarmjax.cli.commands import calibrate, check, compare, refuse_committed, replay, snapshot
 from swarmjax.cli.values import parse_list, parse_overrides, parse_seeds, physics_overrides
-from swarmjax.runs.design import PRESETS
+from swarmjax.runs.design import EXPERIMENTS, PRESETS
 from swarmjax.sim.model import CHOICES, STRATEGIES, Model
 from swarmjax.sim.params import GRID_PROBABILITIES, Params
 from swarmjax.sim.physics import Physics
@@ -48,13 +48,18 @@ def build_parser() -> argparse.ArgumentParser:
       description="Runs every selected setup over the probability grid and seed list. With no "
       "options: the thesis's full design, 24 setups x 10 x 10 pairs x 100 seeds, 10,000 steps.")
   sweep.add_argument("--experiment", type=parse_list(str, "--experiment"),
-                     help="experiments, comma-separated, of chain_formation, goal_search "
-                     f"(default: {','.join(full.experiments)})")
+                     help="experiments, comma-separated, of "
+                     f"{', '.join(EXPERIMENTS)} (default: {','.join(full.experiments)}, the "
+                     "thesis's)")
   sweep.add_argument("--strategy", type=parse_list(str, "--strategy"),
                      help=f"strategies (default: {','.join(full.strategies)})")
   sweep.add_argument("--robots", type=parse_list(int, "--robots"),
                      help="chain-formation group sizes (default: "
                      f"{','.join(map(str, full.robots))}; goal search uses {full.goal_robots})")
+  sweep.add_argument("--group-sizes", type=parse_list(int, "--group-sizes"),
+                     help="the group_size experiment's robot counts (default: "
+                     f"{','.join(map(str, full.group_sizes))}): chain formation and goal search "
+                     "at each, the start disc scaled past 10 robots (Params.r_init_rule)")
   sweep.add_argument("--prey-distance", type=parse_list(float, "--prey-distance"),
                      help="goal-search prey distances, cm from the nest's edge to the prey's "
                      f"edge (default: {','.join(map(str, full.prey_distances_cm))}: the thesis's "
@@ -225,7 +230,8 @@ def sweep_config(args):
       raise ValueError(f"unknown preset {args.preset!r}; choose from {', '.join(PRESETS)}")
     values.update(PRESETS[args.preset])
   for option, field in (("experiment", "experiments"), ("strategy", "strategies"),
-                        ("robots", "robots"), ("prey_distance", "prey_distances_cm"),
+                        ("robots", "robots"), ("group_sizes", "group_sizes"),
+                        ("prey_distance", "prey_distances_cm"),
                         ("seeds", "seeds"), ("steps", "steps"), ("grid", "grid")):
     if getattr(args, option) is not None:
       values[field] = getattr(args, option)

@@ -59,7 +59,12 @@ class SetupSpec:
 
   @property
   def setup_id(self) -> str:
-    return setup_id(self.experiment, self.strategy, self.n_robots, self.prey_label_cm)
+    return setup_id(self.experiment, self.strategy, self.n_robots, self.prey_label_cm,
+                    with_robots=EXPERIMENTS[self.experiment].axis == "n_robots")
+
+  @property
+  def has_prey(self) -> bool:
+    return self.prey_label_cm is not None
 
   def setup(self) -> Setup:
     return Setup(self.n_robots, self.strategy, self.prey_distance_m)
@@ -73,6 +78,14 @@ def _goal_search_specs(config, name: str) -> list:
   return [SetupSpec(name, s, int(config.goal_robots), d,
                     config.params.prey_distance_for_label(d))
           for s in config.strategies for d in config.prey_distances_cm]
+
+
+def _group_size_specs(config, name: str) -> list:
+  """Chain formation (no prey) and goal search at every prey distance, for every group size."""
+  metres = config.params.prey_distance_for_label
+  return [SetupSpec(name, s, int(n), d, None if d is None else metres(d))
+          for s in config.strategies for n in config.group_sizes
+          for d in (None, *config.prey_distances_cm)]
 
 
 EXPERIMENTS = {
@@ -95,17 +108,35 @@ EXPERIMENTS = {
                     ("completion time (s)",
                      "{r.completion_time_s_mean:.0f} +- {r.completion_time_s_sd:.0f}")),
         figures=("distance", "over_time"), tables=("held_out",)),
+    # Beyond the thesis (its future work): how the group size changes chain formation and goal
+    # search, on the thesis's grid. Its setups with a prey are goal search, the others chain
+    # formation; a setup's id names its group size (and prey label).
+    "group_size": Experiment(
+        _group_size_specs, has_prey=True, axis="n_robots", axis_title="{:.0f} robots",
+        measures=(("n_chains", "number of chains"),
+                  ("max_distance_m", "max distance from the nest (m)"),
+                  ("success", "success rate")),
+        best_by=(("success_rate", False), ("max_distance_m_mean", False)),
+        best_table=(("success (95% interval)",
+                     "{r.success_rate:.2f} ({r.success_low95:.2f}-{r.success_high95:.2f})"),
+                    ("max distance (m)",
+                     "{r.max_distance_m_mean:.2f} +- {r.max_distance_m_sd:.2f}"),
+                    ("chains", "{r.n_chains_mean:.2f} +- {r.n_chains_sd:.2f}")),
+        figures=("group_size",)),
 }
+# The experiments of the thesis, the design a sweep runs by default.
+THESIS_EXPERIMENTS = ("chain_formation", "goal_search")
 
 
 @dataclasses.dataclass(frozen=True)
 class SweepConfig:
   """What a sweep runs. Defaults: every experiment of the thesis (24 setups x 10,000 trials)."""
 
-  experiments: tuple = tuple(EXPERIMENTS)
+  experiments: tuple = THESIS_EXPERIMENTS
   strategies: tuple = STRATEGIES
   robots: tuple = (5, 10)  # chain formation group sizes
   goal_robots: int = 10  # goal search group size
+  group_sizes: tuple = (5, 10, 20, 40, 80)  # the group_size experiment's robot counts
   prey_distances_cm: tuple = GOAL_SEARCH_LABELS_CM
   seeds: tuple = tuple(range(100))
   steps: int = 10_000
@@ -115,7 +146,8 @@ class SweepConfig:
   model: Model = Model()
 
   def __post_init__(self):
-    for name in ("experiments", "strategies", "robots", "prey_distances_cm", "seeds", "grid"):
+    for name in ("experiments", "strategies", "robots", "group_sizes", "prey_distances_cm",
+                 "seeds", "grid"):
       object.__setattr__(self, name, tuple(getattr(self, name)))
     _require(self.experiments, "no experiment selected")
     for e in self.experiments:
@@ -124,7 +156,7 @@ class SweepConfig:
       _require(s in STRATEGIES,
                f"unknown strategy {s!r}; choose from {', '.join(STRATEGIES)}")
     _require(self.strategies, "no strategy selected")
-    for n in (*self.robots, self.goal_robots):
+    for n in (*self.robots, self.goal_robots, *self.group_sizes):
       _require(isinstance(n, (int, np.integer)) and not isinstance(n, bool) and n >= 1,
                f"robot counts must be integers >= 1, got {n!r}")
     for d in self.prey_distances_cm:
@@ -135,7 +167,8 @@ class SweepConfig:
     for s in self.seeds:
       _require(isinstance(s, (int, np.integer)) and not isinstance(s, bool) and 0 <= s < 2**31,
                f"seeds must be integers in [0, 2**31), got {s!r}")
-    for name in ("experiments", "strategies", "robots", "prey_distances_cm", "seeds"):
+    for name in ("experiments", "strategies", "robots", "group_sizes", "prey_distances_cm",
+                 "seeds"):
       values = getattr(self, name)
       repeated = sorted({v for v in values if values.count(v) > 1}, key=str)
       _require(not repeated, f"{name.replace('_cm', '').replace('_', ' ')} must not repeat; "

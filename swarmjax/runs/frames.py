@@ -3,6 +3,7 @@
 import numpy as np
 import pandas as pd
 
+from swarmjax.runs.design import EXPERIMENTS
 from swarmjax.runs.schema import conform
 from swarmjax.sim.codes import State
 from swarmjax.sim.controller import Cond
@@ -24,7 +25,9 @@ def outcome_frame(setup: Setup, seeds, p_expl_chain, p_chain_expl, outcome: Outc
     prey_label_cm = round(setup.prey_distance * 100, 6)
   frame = pd.DataFrame({
       "setup_id": setup_id(experiment, setup.strategy, setup.n_robots,
-                           None if not setup.has_prey else prey_label_cm),
+                           None if not setup.has_prey else prey_label_cm,
+                           with_robots=experiment in EXPERIMENTS
+                           and EXPERIMENTS[experiment].axis == "n_robots"),
       "experiment": experiment,
       "strategy": setup.strategy,
       "n_robots": setup.n_robots,

@@ -66,10 +66,12 @@ class Setup:
 
 
 def setup_id(experiment: str, strategy: str, n_robots: int,
-             prey_label_cm: Optional[float] = None) -> str:
+             prey_label_cm: Optional[float] = None, with_robots: bool = False) -> str:
   """The name of a setup's table: ``chain_formation-moving-n10``, ``goal_search-static-d180``
-  (a prey label of 247.5 cm reads ``d247p5``)."""
+  (a prey label of 247.5 cm reads ``d247p5``), and with ``with_robots`` both where there is a
+  prey: ``group_size-moving-n20-d180``."""
   if prey_label_cm is None:
     return f"{experiment}-{strategy}-n{n_robots}"
-  return f"{experiment}-{strategy}-d{prey_label_cm:g}".replace(".", "p")
+  robots = f"-n{n_robots}" if with_robots else ""
+  return f"{experiment}-{strategy}{robots}-d{prey_label_cm:g}".replace(".", "p")
 
