@@ -201,7 +201,7 @@ def test_report_rebuilds_a_missing_summary(sweep_copy):
 
 
 def test_the_best_pair_is_chosen_on_the_even_seeds_and_reported_on_the_odd_ones():
-  from swarmjax.analysis.report import split_half_best
+  from swarmjax.analysis.figures import split_half_best
   rows = []
   for pair, even, odd in (((0.1, 0.01), 1.0, 0.2), ((0.5, 0.5), 0.5, 0.9)):
     for seed in range(10):

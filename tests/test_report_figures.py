@@ -11,50 +11,50 @@ import matplotlib  # noqa: E402
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from swarmjax.analysis import report  # noqa: E402
+from swarmjax.analysis import figures, heatmaps, report, survival  # noqa: E402
 
 GRID = (0.001, 0.002, 0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0)
 HORIZON = 1000.0
 
 
 def curve_of(times, success, horizon=HORIZON):
-  return report.survival(np.array(times, float), np.array(success, bool), horizon)
+  return survival.survival(np.array(times, float), np.array(success, bool), horizon)
 
 
 def test_survival_of_four_trials_two_of_which_never_succeed():
   # Trials succeed at 100 s and 200 s; two never do and record the horizon, where they are
   # censored. S(t) = P(T > t) is right-continuous: a success at t counts at t.
   curve = curve_of([100, 200, HORIZON, HORIZON], [True, True, False, False])
-  s = report.survival_at(curve, [0, 99.9, 100, 150, 200, 250, 999, HORIZON])
+  s = survival.survival_at(curve, [0, 99.9, 100, 150, 200, 250, 999, HORIZON])
   assert s.tolist() == [1.0, 1.0, 0.75, 0.75, 0.5, 0.5, 0.5, 0.5]
   assert curve.t[0] == 0 and curve.t[-1] == HORIZON and (curve.n, curve.successes) == (4, 2)
   # The median is the earliest time with S(t) <= 1/2: half of the trials have succeeded.
-  assert report.median_time(curve) == 200.0
+  assert survival.median_time(curve) == 200.0
   assert report.median_markdown(curve).startswith("200 s (")
   # The 95% band (Wilson's interval of the share not yet successful) holds the estimate.
   assert np.all(curve.low <= curve.s) and np.all(curve.s <= curve.high)
   assert np.all(curve.low < curve.high)
-  low, high = report.median_interval(curve)
+  low, high = survival.median_interval(curve)
   assert low <= 200.0 and high == np.inf  # 2 of 4 cannot rule out a median past the horizon
 
 
 def test_the_median_is_not_reached_where_fewer_than_half_succeed():
   curve = curve_of([100, HORIZON, HORIZON, HORIZON], [True, False, False, False])
-  assert report.survival_at(curve, HORIZON) == pytest.approx(0.75)
-  assert report.median_time(curve) == np.inf
+  assert survival.survival_at(curve, HORIZON) == pytest.approx(0.75)
+  assert survival.median_time(curve) == np.inf
   assert report.median_markdown(curve) == "> 1,000 s"
-  assert report.format_time(np.inf, HORIZON) == "> 1,000 s"
+  assert survival.format_time(np.inf, HORIZON) == "> 1,000 s"
   none = curve_of([HORIZON] * 3, [False] * 3)
-  assert none.s.tolist() == [1.0, 1.0] and report.median_time(none) == np.inf
+  assert none.s.tolist() == [1.0, 1.0] and survival.median_time(none) == np.inf
 
 
 def test_a_success_at_the_horizon_counts_and_a_larger_sample_narrows_the_median():
   at_end = curve_of([HORIZON], [True])
-  assert report.survival_at(at_end, HORIZON) == 0.0
+  assert survival.survival_at(at_end, HORIZON) == 0.0
   times = np.arange(1, 101) * 5.0  # 100 trials, all succeed by 500 s
   curve = curve_of(times, np.ones(100, bool))
-  assert report.median_time(curve) == 250.0  # the 50th success: S = 50/100
-  low, high = report.median_interval(curve)
+  assert survival.median_time(curve) == 250.0  # the 50th success: S = 50/100
+  low, high = survival.median_interval(curve)
   assert (low, high) == (205.0, 300.0)  # the 41st and 60th successes
 
 
@@ -96,26 +96,26 @@ def heatmap_axes(fig):
 
 def test_a_panel_whose_cells_all_hold_one_value_is_left_out_and_named():
   # The sd is 0 in every cell (every seed gives the cell's value): only the mean is drawn.
-  fig = report.setup_figure(chain_table(lambda i, j: i + j, sd_zero=True),
+  fig = figures.setup_figure(chain_table(lambda i, j: i + j, sd_zero=True),
                             "chain_formation-moving-n5", "n_chains", "number of chains", None)
   assert [ax.get_title() for ax in heatmap_axes(fig)] == ["mean"]
   assert "standard deviation: constant, 0 in every cell" in fig.get_suptitle().replace(
       "\n", " ")
   plt.close(fig)
   # Every panel constant: no axes at all, only the words.
-  fig = report.setup_figure(chain_table(lambda i, j: 2, sd_zero=True),
+  fig = figures.setup_figure(chain_table(lambda i, j: 2, sd_zero=True),
                             "chain_formation-moving-n5", "n_chains", "number of chains", None)
   assert not fig.axes and "constant, 2 in every cell" in " ".join(t.get_text() for t in fig.texts)
   plt.close(fig)
   # Goal search where no cell reaches its median: the median map is left out, the survival
   # curve of the best cell stays; the distance figure leaves its median panel out.
   table = goal_table(lambda i, j: 0.1 if (i, j) == (3, 4) else 0.0)
-  fig = report.setup_figure(table, "goal_search-moving-d180", "completion_time_s",
+  fig = figures.setup_figure(table, "goal_search-moving-d180", "completion_time_s",
                             "completion time (s)", None)
   assert not heatmap_axes(fig) and len(fig.axes) == 1
   assert "median > 1,000 s in every cell" in fig.get_suptitle().replace("\n", " ")
   plt.close(fig)
-  fig = report.distance_figure(table, None)
+  fig = figures.distance_figure(table, None)
   assert len(fig.axes) == 1 and "not drawn" in fig.get_suptitle().replace("\n", " ")
   plt.close(fig)
 
@@ -145,28 +145,28 @@ def test_overview_and_setup_heatmaps_read_at_their_printed_size():
                                  seed_shift=k) for k, d in enumerate((180.0, 225.0, 270.0))]
                      + [goal_table(lambda i, j: 0.6, strategy="static", distance=d)
                         for d in (180.0, 225.0, 270.0, 315.0)])
-  figs = report.overview_figures(tables, "goal_search", "success", "success rate", None)
+  figs = figures.overview_figures(tables, "goal_search", "success", "success rate", None)
   assert len(figs) == 2  # 7 panels: one figure per strategy
   for fig in figs:
     check_readable(fig)
     plt.close(fig)
-  figs = report.overview_figures(tables, "goal_search", "completion_time_s",
+  figs = figures.overview_figures(tables, "goal_search", "completion_time_s",
                                  "completion time (s)", None)
   for fig in figs:
     check_readable(fig)
     plt.close(fig)
   one = tables[tables["setup_id"] == "goal_search-moving-d180"]
   for metric in ("success", "completion_time_s"):
-    fig = report.setup_figure(one, "goal_search-moving-d180", metric, metric, None)
+    fig = figures.setup_figure(one, "goal_search-moving-d180", metric, metric, None)
     check_readable(fig)
     plt.close(fig)
 
 
 def test_cell_labels_carry_the_interval():
   table = goal_table(lambda i, j: 0.5 if i == j else 0.0, seeds=100)
-  grid = report.mean_grid(table, "success")
+  grid = heatmaps.mean_grid(table, "success")
   assert grid.text[0, 1] == "0.00" and grid.second[0, 1] == "±0.02"  # Wilson: 0 to 0.037
-  medians = report.median_grid(table, HORIZON)
+  medians = heatmaps.median_grid(table, HORIZON)
   assert np.isnan(medians.value[0, 1]) and medians.text[0, 1] == ""  # grey: > horizon
   reached = np.isfinite(medians.value)
   assert reached.sum() >= 1 and all("-" in t or "≥" in t for t in medians.second[reached])
@@ -175,11 +175,11 @@ def test_cell_labels_carry_the_interval():
 def test_survival_and_over_time_figures_draw_a_band_per_curve():
   table = pd.concat([goal_table(lambda i, j: 0.7, distance=d, seed_shift=k)
                      for k, d in enumerate((180.0, 225.0))])
-  fig = report.survival_figure(table, None)
+  fig = figures.survival_figure(table, None)
   (ax,) = fig.axes
   assert len(ax.collections) == 2 and len(ax.get_legend().get_texts()) == 2
   assert ax.get_ylabel() == "share of trials not yet successful"
   plt.close(fig)
-  fig = report.success_over_time_figure(table, None)
+  fig = figures.success_over_time_figure(table, None)
   assert all(len(ax.collections) == 1 for ax in fig.axes if ax.get_visible() and ax.lines)
   plt.close(fig)

@@ -21,6 +21,7 @@ from swarmjax.cli import main
 from swarmjax.runs import chunks as chunk_runner
 from swarmjax.runs import storage, sweep
 from swarmjax.runs.design import SweepConfig
+from swarmjax.runs.progress import Progress
 from swarmjax.runs.storage import read_metadata
 from swarmjax.runs.sweep import run_sweep
 from swarmjax.sim.physics import Physics
@@ -391,9 +392,11 @@ def test_batches_hold_whole_chunks_of_a_scene_up_to_the_cap():
            ("c", 10, list("IJKL"), [0, 1, 2, 3])]
   batches = chunk_runner.batches(plans, cap=25)
   assert [[(s, k) for s, _, _, k in b] for b in batches] == [
-      [("a", 0), ("b", 1)], [("c", 0)], [("a", 1), ("b", 3)], [("c", 1)], [("a", 2), ("c", 2)],
+      [("a", 0), ("b", 1)], [("c", 0), ("a", 1)], [("b", 3), ("c", 1)], [("a", 2), ("c", 2)],
       [("a", 3), ("c", 3)]]
   assert batches[0][1][2] == "F"  # the path of b's chunk 1
+  full = chunk_runner.batches([("a", 8, list("ABCDEF"), list(range(6)))], cap=16)
+  assert [len(b) for b in full] == [2, 2, 2]  # one task's chunks fill a batch too
   assert len(chunk_runner.batches(plans, cap=5)) == 10  # a chunk past the cap runs alone
   assert chunk_runner.batches([("a", 10, ["A"], [])], cap=25) == []
 
@@ -401,7 +404,7 @@ def test_batches_hold_whole_chunks_of_a_scene_up_to_the_cap():
 def test_the_eta_counts_the_compiles_still_to_come():
   import io
   stream = io.StringIO()
-  bar = chunk_runner.Progress(200, stream=stream, compiles=3)
+  bar = Progress(200, stream=stream, compiles=3)
   bar.compiled(20.0)
   bar.update("a", 100, 10.0)  # 10 trials/s: 10 s of trials and 2 compiles of 20 s to come
   assert "ETA 0:00:50" in stream.getvalue()
@@ -514,3 +517,21 @@ def test_twenty_robots_run_through_the_command_line(tmp_path, capsys):
   table = pd.read_parquet(os.path.join(out, "chain_formation-moving-n20.parquet"))
   assert len(table) == 2 and not table["placement_failed"].any()
   assert main(["check", out]) == 0
+
+
+def test_a_batch_shows_its_progress_and_stops_inside_at_the_time_limit(tmp_path, reference,
+                                                                     capsys):
+  # Segments of 100 steps: each shows its progress, and the limit (passed while compiling) stops
+  # the batch after its first segment; the rerun gets the uninterrupted tables (the segment
+  # length changes no trial).
+  out = str(tmp_path / "inside")
+  status = run_sweep(tiny_config(), out, chunk=8, report=False, time_limit=2.0, segment=100)
+  assert status == "time_limit"
+  err = capsys.readouterr().err
+  assert "step 100/300 of a batch of 16 trials" in err and "stopped inside a batch" in err
+  chunk_dir = os.path.join(out, ".chunks", "chain_formation-moving-n3")
+  assert [p for p in os.listdir(chunk_dir) if p.endswith(".parquet")] == []
+  assert run_sweep(tiny_config(), out, chunk=8, progress=False, report=False,
+                   segment=100) == "complete"
+  pd.testing.assert_frame_equal(
+      pd.read_parquet(os.path.join(out, "chain_formation-moving-n3.parquet")), reference)

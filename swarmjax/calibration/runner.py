@@ -12,8 +12,9 @@ import pandas as pd
 from swarmjax.calibration.goal import GOAL_ROBOTS, GOAL_SETUPS
 from swarmjax.calibration.variants import CalibrationConfig
 from swarmjax.checks import require
-from swarmjax.runs.chunks import Deadline, Progress, Task, chunks_done, read_chunks, run_tasks
+from swarmjax.runs.chunks import Task, chunks_done, read_chunks, run_tasks
 from swarmjax.runs.frames import diagnostic_columns
+from swarmjax.runs.progress import Deadline, Progress
 from swarmjax.runs.records import as_recorded, to_json
 from swarmjax.runs.storage import git_commit, write_json
 from swarmjax.sim.model import Model

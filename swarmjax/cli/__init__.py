@@ -10,7 +10,7 @@ import sys
 from swarmjax import __version__ as VERSION
 from swarmjax.cli.commands import calibrate, check, compare, refuse_committed, replay, snapshot
 from swarmjax.cli.values import parse_list, parse_overrides, parse_seeds, physics_overrides
-from swarmjax.runs.design import EXPERIMENTS, PRESETS
+from swarmjax.runs.design import EXPERIMENTS, PRESETS, SEGMENT_STEPS
 from swarmjax.sim.model import CHOICES, STRATEGIES, Model
 from swarmjax.sim.params import GRID_PROBABILITIES, Params
 from swarmjax.sim.physics import Physics
@@ -92,6 +92,9 @@ def build_parser() -> argparse.ArgumentParser:
                      "alone sets the timestep to t_control / S)")
   sweep.add_argument("--model", action="append", metavar="NAME=VALUE",
                      help="choose a model reading (repeatable; list below)")
+  sweep.add_argument("--segment", type=int, default=SEGMENT_STEPS,
+                     help="control steps a batch runs between two looks at the clock: its "
+                     "progress is shown and --time-limit honoured at each (default: %(default)s)")
   sweep.add_argument("--time-limit", type=float, metavar="SECONDS",
                      help="stop cleanly between chunks before the next one would end past this "
                           "many seconds (for wall-time-limited jobs; rerun to carry on)")
@@ -304,7 +307,8 @@ def main(argv=None) -> int:
       start_distributed(args)
       status = run_sweep(config, args.out, overwrite=args.overwrite, chunk=args.chunk,
                          progress=not args.quiet, report=not args.no_report,
-                         time_limit=args.time_limit, batch=args.batch, shard=shard)
+                         time_limit=args.time_limit, batch=args.batch, shard=shard,
+                         segment=args.segment)
       if status == "complete":
         print(f"tables and figures in {args.out}")
       else:

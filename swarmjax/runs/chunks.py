@@ -15,16 +15,18 @@ import json
 import math
 import os
 import shutil
-import sys
 import time
 from typing import Callable, Optional
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 import pandas as pd
 
+from swarmjax.runs.design import SEGMENT_STEPS
+from swarmjax.runs.progress import Deadline, Progress
 from swarmjax.runs.storage import git_commit, read_metadata, readable, write_parquet
-from swarmjax.sim.batch import compiled_batch, validate_batch
+from swarmjax.sim.batch import compiled_segments, validate_batch
 from swarmjax.sim.knobs import knobs
 from swarmjax.sim.params import Params
 from swarmjax.sim.physics import Physics
@@ -85,73 +87,6 @@ def even_chunks(n_trials: int, max_chunk: int, multiple: int) -> int:
   return math.ceil(size / multiple) * multiple
 
 
-class Progress:
-  """One line per update: trials done, trials/s and ETA over the whole run."""
-
-  def __init__(self, total: int, stream=None, enabled: bool = True, compiles: int = 0):
-    self.total, self.done, self.enabled = total, 0, enabled
-    self.stream = sys.stderr if stream is None else stream
-    self.run_trials, self.run_seconds = 0, 0.0
-    self.compiles_left, self.compile_times = compiles, []
-
-  def skip(self, n: int):
-    self.done += n
-
-  def compiled(self, seconds: Optional[float]):
-    """A program is ready: compiled in ``seconds``, or None when an earlier one served."""
-    self.compiles_left = max(self.compiles_left - 1, 0)
-    if seconds is not None:
-      self.compile_times.append(seconds)
-
-  def update(self, label: str, n: int, seconds: float):
-    self.done += n
-    self.run_trials += n
-    self.run_seconds += seconds
-    if not self.enabled:
-      return
-    rate = self.run_trials / max(self.run_seconds, 1e-9)
-    eta = (self.total - self.done) / rate if rate > 0 else float("inf")
-    if self.compiles_left:  # the compiles still to come, at the mean of those so far
-      eta += self.compiles_left * float(np.mean(self.compile_times or [0.0]))
-    width = 30
-    filled = int(width * self.done / max(self.total, 1))
-    bar = "#" * filled + "-" * (width - filled)
-    print(f"[{bar}] {self.done}/{self.total} trials  {rate:8.1f} trials/s  "
-          f"ETA {_clock(eta)}  ({label})", file=self.stream, flush=True)
-
-  def note(self, text: str):
-    if self.enabled:
-      print(text, file=self.stream, flush=True)
-
-
-def _clock(seconds: float) -> str:
-  if not math.isfinite(seconds):
-    return "--:--:--"
-  seconds = int(round(seconds))
-  return f"{seconds // 3600:d}:{seconds // 60 % 60:02d}:{seconds % 60:02d}"
-
-
-class Deadline:
-  """Stops a run between batches once the next one would end past ``limit`` seconds after the
-  start, judging by the last batch's run time and, before a program's first batch, its compile
-  time as well (``None``: no limit)."""
-
-  def __init__(self, limit: Optional[float]):
-    self.limit, self.start = limit, time.monotonic()
-    self.last_run, self.last_compile = 0.0, 0.0
-    self.reached = False
-    self.interrupted = False  # Ctrl-C: stop before the next batch
-
-  def allows(self, needs_compile: bool) -> bool:
-    if self.interrupted:
-      return False
-    if self.limit is None:
-      return True
-    expected = self.last_run + (self.last_compile if needs_compile else 0.0)
-    self.reached = time.monotonic() - self.start + expected > self.limit
-    return not self.reached
-
-
 def chunk_plan(chunk_dir: str, size: int) -> int:
   """The chunk size of a task, fixed by whichever process (or run) starts it first, so that
   resumed runs and other processes cut the trials the same way. The plan is written beside its
@@ -206,52 +141,81 @@ def program_groups(tasks) -> list:
 
 
 def batches(plans, cap: int) -> list:
-  """Lists of (task, size, path, k): the chunks still to run of a program's tasks, packed into
-  batches of at most ``cap`` trials (a chunk bigger than ``cap`` runs alone): round r takes the
-  r-th chunk still to run of each task. ``plans``: (task, chunk size, chunk paths, chunk
+  """Lists of (task, size, path, k): the chunks still to run of a program's tasks, in turns (the
+  first chunk still to run of each task, then the second, ...), packed in that order into
+  batches of at most ``cap`` trials (a chunk bigger than ``cap`` runs alone). Which chunks share
+  a batch changes no trial (``auto_batch``). ``plans``: (task, chunk size, chunk paths, chunk
   indices to run) a task."""
-  out = []
-  for r in range(max((len(todo) for *_, todo in plans), default=0)):
-    batch, total = [], 0
-    for task, size, paths, todo in plans:
-      if r >= len(todo):
-        continue
-      if batch and total + size > cap:
-        out.append(batch)
-        batch, total = [], 0
-      batch.append((task, size, paths[todo[r]], todo[r]))
-      total += size
-    out.append(batch)
-  return out
+  turns = [(task, size, paths[todo[r]], todo[r])
+           for r in range(max((len(todo) for *_, todo in plans), default=0))
+           for task, size, paths, todo in plans if r < len(todo)]
+  out, batch, total = [], [], 0
+  for chunk in turns:
+    if batch and total + chunk[1] > cap:
+      out.append(batch)
+      batch, total = [], 0
+    batch.append(chunk)
+    total += chunk[1]
+  return out + ([batch] if batch else [])
 
 
 # Compiled programs of this process by program, physics, horizon, batch size and devices.
 _EXECUTABLES = {}
 
 
+class Segmented:
+  """A compiled batch program that runs its trials in segments of ``segment`` steps, the carry
+  kept on the device between them (``batch.compiled_segments``): the same steps as one scan,
+  with a look at the clock between segments."""
+
+  def __init__(self, setup, params, physics, steps: int, segment: int, mjx_model, seeds, k):
+    _, begin, advance, finish = compiled_segments(setup, params, physics, steps)
+    self.lengths = [segment] * (steps // segment) + ([steps % segment] if steps % segment else [])
+    self.begin = begin.lower(mjx_model, seeds).compile()
+    carry, failed = self.begin(mjx_model, seeds)
+    t0 = jnp.int32(0)
+    self.advance = {n: advance(n).lower(carry, t0, mjx_model, seeds, k).compile()
+                    for n in sorted(set(self.lengths))}
+    self.finish = finish.lower(carry, failed).compile()
+
+  def __call__(self, mjx_model, seeds, k, after_segment):
+    """The batch's Outcome, or None where ``after_segment(steps done, seconds)`` said stop."""
+    carry, failed = self.begin(mjx_model, seeds)
+    done, steps = 0, sum(self.lengths)
+    for n in self.lengths:
+      t0 = time.perf_counter()
+      carry = jax.block_until_ready(self.advance[n](carry, jnp.int32(done), mjx_model, seeds, k))
+      done += n
+      if done < steps and not after_segment(done, time.perf_counter() - t0):
+        return None
+    return self.finish(carry, failed)
+
+
 def run_tasks(tasks, physics: Physics, steps: int, bar: Progress, deadline: Deadline,
               chunk: Optional[int] = None, process: int = 0, n_processes: int = 1,
-              batch: Optional[int] = None) -> dict:
+              batch: Optional[int] = None, segment: int = SEGMENT_STEPS) -> dict:
   """Runs the chunks of ``tasks`` that this process owns (chunk k with k % n_processes ==
   process) and lacks, program by program, in batches of ``batch`` trials (default
   ``auto_batch``) that hold whole chunks of at most ``chunk`` trials (default: the batch).
   Returns timings per task name (chunk size, compile and run seconds, a batch's shared by its
-  trials); stops between batches where ``deadline`` says."""
+  trials); each batch runs in segments of ``segment`` steps with its progress shown between
+  them; stops between batches where ``deadline`` says, and inside a batch (losing it) where the
+  time limit would pass before the next segment ends."""
   devices = jax.local_devices()
   mesh = jax.sharding.Mesh(np.array(devices), ("trials",))
   shard = jax.sharding.NamedSharding(mesh, jax.sharding.PartitionSpec("trials"))
   replicate = jax.sharding.NamedSharding(mesh, jax.sharding.PartitionSpec())
   timings = {}
   for group in program_groups(tasks):
-    timings.update(_run_program(group, physics, steps, chunk, batch, devices, shard, replicate,
-                                bar, deadline, process, n_processes))
+    timings.update(_run_program(group, physics, steps, chunk, batch, segment, devices, shard,
+                                replicate, bar, deadline, process, n_processes))
     if deadline.interrupted or deadline.reached:
       break
   return timings
 
 
-def _run_program(tasks, physics, steps, chunk, batch, devices, shard, replicate, bar, deadline,
-                 process, n_processes) -> dict:
+def _run_program(tasks, physics, steps, chunk, batch, segment, devices, shard, replicate, bar,
+                 deadline, process, n_processes) -> dict:
   setup, params = tasks[0].program
   n_dev = len(devices)
   cap = batch or auto_batch(setup.n_robots, params, physics, n_dev)
@@ -280,11 +244,11 @@ def _run_program(tasks, physics, steps, chunk, batch, devices, shard, replicate,
   packed, started = batches(plans, cap), set()
   if packed:
     commit = git_commit()
-    mjx_model, fn = compiled_batch(setup, params, physics, int(steps))
-    mjx_model = jax.device_put(mjx_model, replicate)
+    mjx_model = jax.device_put(compiled_segments(setup, params, physics, int(steps))[0],
+                               replicate)
   for batch in packed:
     total = sum(size for _, size, _, _ in batch)
-    key = (setup.scene(), params, physics, int(steps), cap, tuple(devices))
+    key = (setup.scene(), params, physics, int(steps), cap, segment, tuple(devices))
     compiled = _EXECUTABLES.get(key)
     if not deadline.allows(needs_compile=compiled is None):
       return timings
@@ -306,7 +270,8 @@ def _run_program(tasks, physics, steps, chunk, batch, devices, shard, replicate,
     compile_s = 0.0
     if compiled is None:
       t0 = time.perf_counter()
-      compiled = _EXECUTABLES[key] = fn.lower(mjx_model, *args).compile()
+      compiled = _EXECUTABLES[key] = Segmented(setup, params, physics, int(steps), segment,
+                                               mjx_model, *args)
       compile_s = deadline.last_compile = time.perf_counter() - t0
       bar.compiled(compile_s)
       bar.note(f"compiled {' + '.join(task.name for task, *_ in batch)} in {compile_s:.1f} s "
@@ -316,8 +281,18 @@ def _run_program(tasks, physics, steps, chunk, batch, devices, shard, replicate,
         bar.compiled(None)
       if first:
         bar.note(f"{' + '.join(first)} run(s) the program compiled for its scene already")
+    names = " + ".join(dict.fromkeys(task.name for task, *_ in batch))
+
+    def after_segment(done: int, seconds: float) -> bool:
+      bar.inside(names, done, int(steps), total)
+      return deadline.allows_segment(seconds)
+
     t0 = time.perf_counter()
-    outcome, _ = compiled(mjx_model, *args)
+    outcome = compiled(mjx_model, *args, after_segment)
+    if outcome is None:
+      bar.note(f"stopped inside a batch before the time limit: its {total} trials are run again "
+               "by the next run")
+      return timings
     outcome = jax.tree_util.tree_map(np.asarray, outcome)
     seconds = deadline.last_run = time.perf_counter() - t0
     start = 0

@@ -33,7 +33,8 @@ class Experiment:
   string of the value); measures: (column, label) of the per-trial measures its figures map;
   best_by: (summary column, ascending) sort keys, best cell first; best_table: (header, format
   string of a summary row ``r``) columns of its best-pairs table; figures and tables: names of
-  the extra figures and tables of ``swarmjax.analysis.report`` it gets.
+  the extra figures and tables of ``swarmjax.analysis.report`` it gets; maps: whether the
+  report draws its cell maps (an overview per measure and a figure per setup and measure).
   """
 
   specs: Callable
@@ -45,6 +46,7 @@ class Experiment:
   best_table: tuple
   figures: tuple = ()
   tables: tuple = ()
+  maps: bool = True
 
 
 @dataclasses.dataclass(frozen=True)
@@ -122,7 +124,7 @@ EXPERIMENTS = {
                     ("max distance (m)",
                      "{r.max_distance_m_mean:.2f} +- {r.max_distance_m_sd:.2f}"),
                     ("chains", "{r.n_chains_mean:.2f} +- {r.n_chains_sd:.2f}")),
-        figures=("group_size",)),
+        figures=("group_size",), maps=False),
 }
 # The experiments of the thesis, the design a sweep runs by default.
 THESIS_EXPERIMENTS = ("chain_formation", "goal_search")
@@ -237,3 +239,7 @@ PRESETS = {
     "smoke": dict(strategies=("moving",), robots=(5,), prey_distances_cm=(180,),
                   seeds=tuple(range(4)), steps=300, grid=(0.01, 0.1, 1.0)),
 }
+
+# Control steps a batch runs between two looks at the clock (progress, --time-limit): a run
+# option, not a model one (the steps are those of one scan either way).
+SEGMENT_STEPS = 1000

@@ -10,10 +10,11 @@ import numpy as np
 import pandas as pd
 
 from swarmjax.checks import require
-from swarmjax.runs.design import SweepConfig
+from swarmjax.runs.chunks import Segmented
+from swarmjax.runs.design import SEGMENT_STEPS, SweepConfig
 from swarmjax.runs.frames import outcome_frame
 from swarmjax.runs.storage import read_metadata, recorded_metadata
-from swarmjax.sim.batch import compiled_batch, validate_batch
+from swarmjax.sim.batch import compiled_batch, compiled_segments, validate_batch
 from swarmjax.sim.knobs import knobs
 
 
@@ -52,9 +53,11 @@ def replay(out_dir: str, setup_id: str, p_expl_chain: float, p_chain_expl: float
                                      np.full(size, p_expl_chain), np.full(size, p_chain_expl),
                                      config.steps)
   k = jax.tree_util.tree_map(jnp.asarray, knobs([spec.strategy] * size, config.model, p_ec, p_ce))
-  mjx_model, fn = compiled_batch(setup, config.params, config.physics, config.steps)
-  outcome, _ = fn.lower(mjx_model, jnp.asarray(seeds), k).compile()(mjx_model,
-                                                                      jnp.asarray(seeds), k)
+  mjx_model = compiled_segments(setup, config.params, config.physics, config.steps)[0]
+  seeds = jnp.asarray(seeds)
+  program = Segmented(setup, config.params, config.physics, config.steps, SEGMENT_STEPS,
+                      mjx_model, seeds, k)
+  outcome = program(mjx_model, seeds, k, lambda done, seconds: True)
   outcome = jax.tree_util.tree_map(lambda x: np.asarray(x)[:1], outcome)
   again = outcome_frame(setup, [row.seed], [row.p_expl_chain], [row.p_chain_expl], outcome,
                         prey_label_cm=spec.prey_label_cm, experiment=spec.experiment).iloc[0]
@@ -62,7 +65,7 @@ def replay(out_dir: str, setup_id: str, p_expl_chain: float, p_chain_expl: float
   if record:
     mjx_model, traced = compiled_batch(setup, config.params, config.physics, config.steps,
                                        record=True)
-    _, trace = traced(mjx_model, jnp.asarray(seeds[:1]), jax.tree_util.tree_map(
+    _, trace = traced(mjx_model, seeds[:1], jax.tree_util.tree_map(
         lambda x: x[:1], k))
     trace = jax.tree_util.tree_map(lambda x: np.asarray(x)[0], trace)
   return row, again, trace, size

@@ -18,6 +18,7 @@ import pandas as pd
 from swarmjax.analysis.summary import summarize
 from swarmjax.checks import count
 from swarmjax.runs.chunks import (
+  SEGMENT_STEPS,
   Deadline,
   Progress,
   Task,
@@ -44,7 +45,7 @@ from swarmjax.runs.storage import (
 def run_sweep(config: SweepConfig, out_dir: str, overwrite: bool = False,
               chunk: Optional[int] = None, progress: bool = True, report: bool = True,
               time_limit: Optional[float] = None, batch: Optional[int] = None,
-              shard: Optional[dict] = None) -> str:
+              shard: Optional[dict] = None, segment: int = SEGMENT_STEPS) -> str:
   """Runs (or resumes) a sweep into ``out_dir``. Returns how it ended, one of STATUSES:
   "complete" (every table, the summary and the report written), "interrupted" (Ctrl-C),
   "time_limit" (stopped before ``time_limit``), or "waiting" (this process's share is done, other
@@ -76,14 +77,14 @@ def run_sweep(config: SweepConfig, out_dir: str, overwrite: bool = False,
     if overwrite:
       clear_sweep(out_dir)
     return _run_locked(config, out_dir, chunk, batch, progress, report, time_limit, deadline,
-                       process, n_processes, shard)
+                       process, n_processes, shard, segment)
 
 
 STATUSES = ("complete", "interrupted", "time_limit", "waiting")
 
 
 def _run_locked(config, out_dir, chunk, batch, progress, report, time_limit, deadline, process,
-                n_processes, shard) -> str:
+                n_processes, shard, segment) -> str:
   manifest = os.path.join(out_dir, "sweep.json")
   if not os.path.exists(manifest):
     write_json(metadata(config, **({"shard": shard} if shard else {})), manifest)
@@ -109,7 +110,7 @@ def _run_locked(config, out_dir, chunk, batch, progress, report, time_limit, dea
         pending.append(task)
     if pending:
       run_tasks(pending, config.physics, config.steps, bar, deadline, chunk, process,
-                n_processes, batch)
+                n_processes, batch, segment)
       for task in pending:
         _merge_if_complete(task, config, out_dir)
     if deadline.interrupted:

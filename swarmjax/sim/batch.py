@@ -22,6 +22,9 @@ from swarmjax.sim.params import Params
 from swarmjax.sim.physics import Physics
 from swarmjax.sim.setup import Setup
 from swarmjax.sim.trial import World, rollout
+from swarmjax.sim.trial import advance as trial_advance
+from swarmjax.sim.trial import begin as trial_begin
+from swarmjax.sim.trial import finish as trial_finish
 
 
 def compiled_batch(setup: Setup, params: Params, physics: Physics, n_steps: int,
@@ -42,6 +45,28 @@ def _compiled_batch(scene: Setup, params: Params, physics: Physics, n_steps: int
   w = World(scene, params, physics)
   trial = functools.partial(rollout, w=w, n_steps=n_steps, record=record)
   return mjx_model, jax.jit(jax.vmap(trial, in_axes=(None, 0, 0)))
+
+
+@functools.lru_cache(maxsize=32)
+def compiled_segments(setup: Setup, params: Params, physics: Physics, n_steps: int):
+  """(mjx_model, begin, advance, finish): one trial's rollout (``trial.rollout``) as three
+  jitted programs vmapped over a batch, for running it in segments of steps:
+  ``begin(mjx_model, seeds) -> (carry, placement_failed)``, ``advance(length)(carry, t0,
+  mjx_model, seeds, knobs) -> carry`` (steps t0 .. t0 + length - 1; one program a length) and
+  ``finish(carry, placement_failed) -> Outcome``. The steps are those of one scan."""
+  scene = setup.scene()
+  _, mjx_model = world.build_model(scene, params, physics)
+  w = World(scene, params, physics)
+  begin = jax.jit(jax.vmap(lambda m, seed: trial_begin(m, seed, w), in_axes=(None, 0)))
+
+  @functools.lru_cache(maxsize=4)
+  def advance(length: int):
+    def one(carry, t0, m, seed, k):
+      return trial_advance(carry, t0, m, seed, k, w, length)[0]
+    return jax.jit(jax.vmap(one, in_axes=(0, None, None, 0, 0)))
+
+  finish = jax.jit(jax.vmap(lambda carry, failed: trial_finish(carry, failed, w, n_steps)))
+  return mjx_model, begin, advance, finish
 
 
 @functools.lru_cache(maxsize=8)

@@ -256,6 +256,39 @@ def step(carry: Carry, t, mjx_model, run_key, knobs: Knobs, w: World, record: bo
   return new, trace
 
 
+def begin(mjx_model, seed, w: World, start: Optional[tuple] = None) -> tuple:
+  """(carry before the first step, placement failed) of one trial: the random placement and
+  all-forward-explorer start, or ``start`` = (pose (n, 3), Controller) for scripted scenarios."""
+  place_key, _ = streams(seed)
+  if start is None:
+    pose0, placement_failed = place_robots(place_key, w)
+    ctrl0 = initial_controller(w.n_robots)
+  else:
+    pose0, ctrl0, placement_failed = jnp.asarray(start[0]), start[1], jnp.asarray(False)
+  return initial_carry(mjx_model, pose0, ctrl0), placement_failed
+
+
+def advance(carry: Carry, t0, mjx_model, seed, knobs: Knobs, w: World, n_steps: int,
+            record: bool = False) -> tuple:
+  """(carry, Trace or None) after control steps t0 .. t0 + n_steps - 1 of one trial: a trial run
+  in segments passes the carry from one to the next and gets the steps of one scan."""
+  _, run_key = streams(seed)
+
+  def scan_step(carry, t):
+    return step(carry, t, mjx_model, run_key, knobs, w, record)
+
+  return jax.lax.scan(scan_step, carry, t0 + jnp.arange(n_steps, dtype=jnp.int32))
+
+
+def finish(carry: Carry, placement_failed, w: World, n_steps: int):
+  """The metrics.Outcome of a trial of ``n_steps`` steps from its final carry."""
+  pose = world.pose(carry.data)
+  truth = observe(pose, make_scene(pose, carry.ctrl, w), w)
+  nest_centre = jnp.asarray(world.nest_position(), pose.dtype)
+  return metrics.outcome(carry, pose, truth, n_steps, w.setup.has_prey, nest_centre,
+                         placement_failed, w.params.t_control)
+
+
 def rollout(mjx_model, seed, knobs: Knobs, w: World, n_steps: int, record: bool = False,
             start: Optional[tuple] = None):
   """Simulates one trial for ``n_steps`` control steps. Returns (metrics.Outcome, Trace or None).
@@ -264,23 +297,6 @@ def rollout(mjx_model, seed, knobs: Knobs, w: World, n_steps: int, record: bool 
   ``start``: optional (pose (n, 3), Controller) replacing the random placement and the all-
   forward-explorer start, for scripted scenarios; the seed still drives every random draw.
   """
-  p = w.params
-  place_key, run_key = streams(seed)
-  if start is None:
-    pose0, placement_failed = place_robots(place_key, w)
-    ctrl0 = initial_controller(w.n_robots)
-  else:
-    pose0, ctrl0, placement_failed = jnp.asarray(start[0]), start[1], jnp.asarray(False)
-  nest_centre = jnp.asarray(world.nest_position(), pose0.dtype)
-
-  def scan_step(carry, t):
-    return step(carry, t, mjx_model, run_key, knobs, w, record)
-
-  end, trace = jax.lax.scan(scan_step, initial_carry(mjx_model, pose0, ctrl0),
-                            jnp.arange(n_steps, dtype=jnp.int32))
-
-  pose = world.pose(end.data)
-  truth = observe(pose, make_scene(pose, end.ctrl, w), w)
-  outcome = metrics.outcome(end, pose, truth, n_steps, w.setup.has_prey, nest_centre,
-                            placement_failed, p.t_control)
-  return outcome, trace
+  carry, placement_failed = begin(mjx_model, seed, w, start)
+  end, trace = advance(carry, jnp.int32(0), mjx_model, seed, knobs, w, n_steps, record)
+  return finish(end, placement_failed, w, n_steps), trace
