@@ -205,7 +205,8 @@ def _interruptible(deadline: Deadline):
   try:
     yield
   finally:
-    signal.signal(signal.SIGINT, previous)
+    if not deadline.interrupted:  # after a first Ctrl-C a second still stops at once, also
+      signal.signal(signal.SIGINT, previous)  # while the process winds down
 
 
 def _task(spec: SetupSpec, config: SweepConfig, trials: pd.DataFrame, out_dir: str) -> Task:
