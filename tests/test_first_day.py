@@ -134,3 +134,21 @@ def test_a_closed_pipe_ends_compare_without_a_traceback():
   os.close(write_end)
   assert "Traceback" not in done.stderr and "BrokenPipe" not in done.stderr, done.stderr
   assert done.returncode == 0
+
+
+def test_overwrite_removes_the_report_s_figures_and_keeps_foreign_files(tmp_path):
+  from swarmjax.runs.storage import clear_sweep
+  config = SweepConfig(experiments=("goal_search",), strategies=("moving",),
+                       prey_distances_cm=(180,), seeds=(0,))
+  write_json(metadata(config), str(tmp_path / "sweep.json"))
+  figures = tmp_path / "figures"
+  figures.mkdir()
+  ours = ["goal_search-moving-d180-success.png", "overview-goal_search-success.png",
+          "goal_search-distance.png"]
+  theirs = ["my-plot.png", "notes.txt", "goal_search-moving-d180-success.svg"]
+  for name in ours + theirs:
+    (figures / name).write_text("x")
+  (tmp_path / "goal_search-moving-d180.parquet").write_text("x")
+  clear_sweep(str(tmp_path))
+  assert sorted(os.listdir(figures)) == sorted(theirs)
+  assert sorted(os.listdir(tmp_path)) == ["figures"]

@@ -21,7 +21,7 @@ from typing import Optional
 
 import pandas as pd
 
-from swarmjax.runs.design import SweepConfig
+from swarmjax.runs.design import EXPERIMENTS, SweepConfig
 
 META_KEY = b"swarmjax"
 
@@ -214,10 +214,19 @@ def clear_sweep(out_dir: str) -> None:
   """Removes what the folder's recorded sweep wrote, and nothing else: the tables of the setups
   its manifest names, the summary, the report, its figures and chunk folders, the manifest."""
   # Without a readable manifest no table can be told from a user's file: none is removed.
-  names = ["summary.csv", "report.md"] + (manifest_tables(out_dir) or [])
-  for name in names + ["sweep.json"]:
+  tables = manifest_tables(out_dir) or []
+  for name in ["summary.csv", "report.md", *tables, "sweep.json"]:
     if os.path.isfile(os.path.join(out_dir, name)):
       os.remove(os.path.join(out_dir, name))
-  for name in (".chunks", "figures"):
-    if os.path.isdir(os.path.join(out_dir, name)):
-      shutil.rmtree(os.path.join(out_dir, name))
+  if os.path.isdir(os.path.join(out_dir, ".chunks")):
+    shutil.rmtree(os.path.join(out_dir, ".chunks"))
+  figures = os.path.join(out_dir, "figures")
+  if os.path.isdir(figures):
+    # The report's names: <setup_id>-<measure>.png, overview-<...>.png, <experiment>-<...>.png.
+    ours = tuple(f"{t[:-len('.parquet')]}-" for t in tables) + ("overview-",) + tuple(
+        f"{e}-" for e in EXPERIMENTS)
+    for name in os.listdir(figures):
+      if name.endswith(".png") and name.startswith(ours):
+        os.remove(os.path.join(figures, name))
+    if not os.listdir(figures):
+      os.rmdir(figures)
