@@ -68,14 +68,18 @@ def auto_batch(n_robots: int, params: Params, physics: Physics, n_devices: int) 
   except (AttributeError, KeyError, TypeError):
     memory = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
   n_obj = n_robots + 2
-  per_trial = 256 * 1024  # bytes, generous
+  # Bytes a trial holds (generous): XLA counts 0.06, 0.20, 1.27 and 4.73 MiB a trial at 5, 10, 20
+  # and 40 robots on a CPU (benchmarks/scaling.py; docs/performance.md), growing with the square
+  # of the group (the dense mass matrix, the contact pairs, the camera's rays x objects): twice
+  # that count, and at least 256 KiB.
+  per_trial = max(256 * 1024, 2 * 3.1 * 1024 * n_robots**2)
   if physics.resolved_camera(device.platform) == "xla":  # its (rays x objects) grids
     per_trial += 8 * n_robots * params.camera_bins * n_obj * 4
   # On a GPU the rate grows with the batch up to 32,768 trials and no further (docs/performance.md),
   # so the three strategies' 10,000 trials of one scene run as one batch; on a CPU the rate is
   # flat from 16 trials on (5 and 10 robots, 2 cores), so padding costs little.
   cap = 32_768 if device.platform == "gpu" else 16
-  fit = int(0.5 * memory / per_trial)
+  fit = int(0.5 * memory // per_trial)
   per_device = max(1, min(cap, fit))
   return per_device * n_devices
 
