@@ -6,7 +6,7 @@ default physics at each robot count, in one process on one device, and a figure 
 Chain formation, moving strategy, the bench's cells (``bench.bench_cells``); the start disc
 follows ``Params.r_init_rule``. Memory per trial is XLA's own count of the compiled batch
 (arguments, outputs and temporaries, ``memory_analysis``) divided by the batch. Writes
-``scaling-<device>-<commit>.json`` and ``.png`` to --out (default results/tmp/bench/).
+``scaling-<device>-<first>to<last>.json`` (naming the commit) and ``.png`` to --out (default results/tmp/bench/).
 """
 
 import argparse
@@ -94,7 +94,7 @@ def main(argv=None):
           f" nan={r['nan_trials']}", flush=True)
   os.makedirs(args.out, exist_ok=True)
   commit = git_commit()
-  name = f"scaling-{device.replace(' ', '_')}-{commit[:7]}"
+  name = f"scaling-{device.replace(' ', '_')}-{args.robots[0]}to{args.robots[-1]}"
   record = {"device": device, "git_commit": commit, "jax": jax.__version__,
             "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
             "rows": rows}
