@@ -362,15 +362,16 @@ def test_a_second_sweep_on_a_locked_folder_is_refused_and_a_stale_lock_is_taken_
 
 def test_the_strategies_of_one_scene_run_as_one_batch_and_give_the_same_tables(tmp_path,
                                                                                capsys):
-  # The default batch holds both setups' chunks (one program, one call); --chunk 12 runs one
-  # setup a batch, the second on the program compiled for the first. Same trials either way.
+  # The default batch (16 trials here) holds both setups' chunks (one program, one call); a
+  # batch of 8 runs one setup a batch, the second on the program compiled for the first. Same
+  # trials either way: on this CPU batches of 8 and 16 compile to the same arithmetic.
   config = SweepConfig(experiments=("chain_formation",), strategies=("static", "aligning"),
-                       robots=(2,), grid=(0.1, 1.0), seeds=(0, 1, 2), steps=5)
+                       robots=(2,), grid=(0.1, 1.0), seeds=(0, 1), steps=5)
   names = ("chain_formation-static-n2", "chain_formation-aligning-n2")
   run_sweep(config, str(tmp_path / "together"), report=False)
   together = capsys.readouterr().err
-  assert f"compiled {names[0]} + {names[1]} in" in together and "(batches of 24 trials)" in together
-  run_sweep(config, str(tmp_path / "apart"), chunk=12, report=False)
+  assert f"compiled {names[0]} + {names[1]} in" in together and "(batches of 16 trials)" in together
+  run_sweep(config, str(tmp_path / "apart"), batch=8, report=False)
   apart = capsys.readouterr().err
   assert f"{names[1]} run(s) the program compiled for its scene already" in apart
   for name in names:

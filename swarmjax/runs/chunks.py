@@ -62,10 +62,10 @@ def auto_batch(n_robots: int, params: Params, physics: Physics, n_devices: int) 
   Every batch of a run has this size (chunks padded up to it), because XLA compiles programs of
   other sizes differently enough to round otherwise: a trial's numbers then depend on the
   device and this size alone, never on which trials shared its batch (``swarmjax replay``)."""
-  device = jax.devices()[0]
+  device = jax.local_devices()[0]  # under jax.distributed, jax.devices()[0] may be another's
   try:
     memory = device.memory_stats()["bytes_limit"]
-  except (AttributeError, KeyError, TypeError):
+  except (AttributeError, KeyError, TypeError, jax.errors.JaxRuntimeError):
     memory = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
   n_obj = n_robots + 2
   # Bytes a trial holds (generous): XLA counts 0.06, 0.20, 1.27 and 4.73 MiB a trial at 5, 10, 20
@@ -172,23 +172,29 @@ class Segmented:
   kept on the device between them (``batch.compiled_segments``): the same steps as one scan,
   with a look at the clock between segments."""
 
-  def __init__(self, setup, params, physics, steps: int, segment: int, mjx_model, seeds, k):
+  def __init__(self, setup, params, physics, steps: int, segment: int, mjx_model, seeds, k,
+               shard=None):
     _, begin, advance, finish = compiled_segments(setup, params, physics, steps)
     self.lengths = [segment] * (steps // segment) + ([steps % segment] if steps % segment else [])
+    self.shard = shard  # the trials' sharding over the devices, which the carry keeps
     self.begin = begin.lower(mjx_model, seeds).compile()
-    carry, failed = self.begin(mjx_model, seeds)
+    carry, failed = self._placed(self.begin(mjx_model, seeds))
     t0 = jnp.int32(0)
     self.advance = {n: advance(n).lower(carry, t0, mjx_model, seeds, k).compile()
                     for n in sorted(set(self.lengths))}
     self.finish = finish.lower(carry, failed).compile()
 
+  def _placed(self, tree):
+    return tree if self.shard is None else jax.device_put(tree, self.shard)
+
   def __call__(self, mjx_model, seeds, k, after_segment):
     """The batch's Outcome, or None where ``after_segment(steps done, seconds)`` said stop."""
-    carry, failed = self.begin(mjx_model, seeds)
+    carry, failed = self._placed(self.begin(mjx_model, seeds))
     done, steps = 0, sum(self.lengths)
     for n in self.lengths:
       t0 = time.perf_counter()
-      carry = jax.block_until_ready(self.advance[n](carry, jnp.int32(done), mjx_model, seeds, k))
+      carry = self._placed(jax.block_until_ready(
+          self.advance[n](carry, jnp.int32(done), mjx_model, seeds, k)))
       done += n
       if done < steps and not after_segment(done, time.perf_counter() - t0):
         return None
@@ -275,7 +281,7 @@ def _run_program(tasks, physics, steps, chunk, batch, segment, devices, shard, r
     if compiled is None:
       t0 = time.perf_counter()
       compiled = _EXECUTABLES[key] = Segmented(setup, params, physics, int(steps), segment,
-                                               mjx_model, *args)
+                                               mjx_model, *args, shard=shard)
       compile_s = deadline.last_compile = time.perf_counter() - t0
       bar.compiled(compile_s)
       bar.note(f"compiled {' + '.join(task.name for task, *_ in batch)} in {compile_s:.1f} s "
