@@ -85,3 +85,12 @@ def test_the_readme_replay_gets_the_committed_row_back(monkeypatch, capsys):
   argv = next(list(a) for a in COMMANDS if a[0] == "replay")
   assert cli.main(argv) == 0
   assert "the same to the bit" in capsys.readouterr().out
+
+
+@pytest.mark.slow
+def test_the_readme_python_snippet_runs():
+  snippet = re.findall(r"```python\n(.*?)```", README, re.S)
+  assert len(snippet) == 1
+  scope = {}
+  exec(snippet[0], scope)  # noqa: S102  (the README's own example)
+  assert len(scope["frame"]) == 16 and scope["first_model"].n_chains.shape == (16,)
