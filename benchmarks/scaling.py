@@ -6,7 +6,8 @@ default physics at each robot count, in one process on one device, and a figure 
 Chain formation, moving strategy, the bench's cells (``bench.bench_cells``); the start disc
 follows ``Params.r_init_rule``. Memory per trial is XLA's own count of the compiled batch
 (arguments, outputs and temporaries, ``memory_analysis``) divided by the batch. Writes
-``scaling-<device>-<first>to<last>.json`` (naming the commit) and ``.png`` to --out (default results/tmp/bench/).
+``scaling-<device>-<first>to<last>.json`` (naming the commit) and ``.png`` to --out (default
+results/tmp/bench/).
 """
 
 import argparse
