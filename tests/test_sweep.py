@@ -366,7 +366,7 @@ def test_the_strategies_of_one_scene_run_as_one_batch_and_give_the_same_tables(t
   # batch of 8 runs one setup a batch, the second on the program compiled for the first. Same
   # trials either way: on this CPU batches of 8 and 16 compile to the same arithmetic.
   config = SweepConfig(experiments=("chain_formation",), strategies=("static", "aligning"),
-                       robots=(2,), grid=(0.1, 1.0), seeds=(0, 1), steps=5)
+                       robots=(2,), grid=(0.1, 1.0), seeds=(0, 1), steps=7)  # a program of its own
   names = ("chain_formation-static-n2", "chain_formation-aligning-n2")
   run_sweep(config, str(tmp_path / "together"), report=False)
   together = capsys.readouterr().err
