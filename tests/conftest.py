@@ -16,6 +16,18 @@ os.environ["SWARMJAX_NO_CACHE"] = "1"
 import swarmjax as sj  # noqa: E402
 
 
+@pytest.fixture(scope="module", autouse=True)
+def _free_compiled_programs():
+  """Frees the compiled programs of a test module after it: the suite's one process would
+  otherwise hold every program it compiled (three a segmented batch) to its end."""
+  yield
+  import jax
+
+  from swarmjax.runs import chunks
+  chunks._EXECUTABLES.clear()
+  jax.clear_caches()
+
+
 def committed(folder: str) -> str:
   """``folder`` (a committed results folder), or a skip where it is absent (a checkout without
   the grids): for the tests marked ``data``."""
