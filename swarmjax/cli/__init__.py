@@ -176,9 +176,10 @@ def build_parser() -> argparse.ArgumentParser:
                    "member of a chain'), or farthest member linked to the nest")
   cal.add_argument("--b1-seeds", type=int, default=8, help="seeds of the B1 scene (B2: 2)")
   cal.add_argument("--goal-seeds", type=int, default=0,
-                   help="beside the score, goal search for every variant (static 180 cm, aligning "
-                   "225 cm, moving 270 cm; 10 robots; a 4 x 4 sub-grid) with this many seeds a "
-                   "cell, into goal.md (0: none)")
+                   help="beside the score, goal search for every variant: the twelve setups the "
+                   "thesis reports (static and aligning at 180-270 cm, moving at 180-405 cm; 10 "
+                   "robots) on --grid, this many seeds a cell, scored as G1-G5 into goal.md, "
+                   "goal-score.csv and goal-score.png (0: none)")
   cal.add_argument("--goal-only", action="store_true",
                    help="run only the goal-search check of --goal-seeds (no chain formation, no "
                    "score)")
