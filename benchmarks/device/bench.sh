@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# One device call for issue 4: the headline rate (10 robots, goal search, 10,000 steps), the
+# One device call of the headline rate (10 robots, goal search, 10,000 steps), the
 # NumPy + MuJoCo C reference on all CPU cores, the solver A/B, batch sizes, robot counts and the
 # per-stage split with XLA's byte counts. Everything lands in $OUT (JSON in $OUT/bench, logs).
 # Usage (on the device): bash benchmarks/device/bench.sh <git commit>

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# One device call for issue 16: where the step's time goes at today's defaults, and whether a
+# One device call of where the step's time goes at today's defaults, and whether a
 # larger batch buys anything now that the step is cheaper. The profile (kernels per control
 # step, time by stage, busy share; benchmarks/profile_step.py), the HLO kernel count per control
 # step and substep (benchmarks/kernel_count.py), then the 10-robot goal-search rate at STEPS

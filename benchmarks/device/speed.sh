@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# One device call for issue 16: the 10-robot goal-search rate of the default physics at STEPS
-# steps (batch $BATCH, 8,192 unless set; 10,000 steps by default, issue 16's card), the NumPy + MuJoCo C reference on the
+# One device call of the 10-robot goal-search rate of the default physics at STEPS
+# steps (batch $BATCH, 8,192 unless set; 10,000 steps by default), the NumPy + MuJoCo C reference on the
 # machine's CPU cores, then the lever: S MJX substeps per control step instead of the default's (timestep
 # 0.1/S s), its rate at LEVER_STEPS, the written-in-advance equivalence rule against the default
 # (benchmarks/equivalence.py) and its kernels per control step beside the default's; MARGIN
