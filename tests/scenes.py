@@ -46,6 +46,7 @@ def member(colour, state=State.CHAIN_LAST) -> Controller:
                                                                  State.CHAIN_NOT_LAST))
 
 
-def knob(p_ec=0.1, p_ce=0.1, strategy="aligning", **model):
-  """One trial's knobs: the probabilities, a strategy and Model readings (defaults otherwise)."""
-  return as_jax(one(knobs(strategy, Model(**model), [p_ec], [p_ce]), 0))
+def knob(p_ec=0.1, p_ce=0.1, strategy="aligning", failure_rate=0.0, **model):
+  """One trial's knobs: the probabilities, a strategy, a failure rate and Model readings
+  (defaults otherwise)."""
+  return as_jax(one(knobs(strategy, Model(**model), [p_ec], [p_ce], [failure_rate]), 0))

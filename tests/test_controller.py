@@ -6,7 +6,7 @@ import pytest
 from scenes import NEST, PREY, knob, member, objects, robot
 
 from swarmjax.sim.codes import Colour, State
-from swarmjax.sim.controller import TABLE_ROWS, transition
+from swarmjax.sim.controller import TABLE_ROWS, fail, led_colour, lit, transition
 from swarmjax.sim.params import Params
 
 P = Params()
@@ -229,3 +229,19 @@ def test_member_alone_lost_turns_its_leds_off_and_comes_back_backward():
 def test_member_alone_lost_only_when_nothing_is_in_view():
   for seen in (objects((2, X, 0.2, 0.0)), objects((NEST, Colour.NEST, 0.4, 0.0))):
     assert step(member(G), seen, member_alone="lost").state in (CL, CNL)
+
+
+def test_a_robot_that_fails_keeps_its_registers_its_leds_go_out_and_it_stays_failed():
+  lone_tail = objects((1, B, 0.4, 0.0))
+  ctrl = member(G)
+  k = knob(failure_rate=0.5)  # 0.05 a control step
+  new, row = transition(ctrl, lone_tail, np.float32(0.0), knob(p_ce=1.0), np.int32(7), P)
+  assert new.state == BE and row >= 0  # it would leave its chain...
+  failed, row = fail(ctrl, new, row, np.float32(0.04), k, P)  # ...but fails first
+  assert failed.failed and row == -1
+  assert failed.state == CL and failed.colour == G and failed.positioned
+  assert not lit(failed) and led_colour(failed) == X  # seen as a robot with its LEDs off
+  later, row = fail(failed, new, row, np.float32(0.99), knob(), P)  # no failure draw needed
+  assert later.failed and later.state == CL and row == -1
+  kept, row = fail(ctrl, new, np.int32(3), np.float32(0.06), k, P)
+  assert not kept.failed and kept.state == BE and row == 3

@@ -189,3 +189,50 @@ def test_outcome_frame_has_the_sweep_tables_columns():
   assert list(frame.columns) == list(table.columns)
   assert (frame["setup_id"] == "chain_formation-moving-n5").all()
   assert (frame.dtypes == table.dtypes).all()
+
+
+def test_static_first_members_never_see_themselves_free_to_leave():
+  """Why static finds the prey mostly early (docs/calibration.md, "Goal search"): explorers run
+  out along the chains and back to the nest past the first members, so a first member that is a
+  tail always sees an explorer (condition 2's second restriction) and never leaves; its chain's
+  direction is fixed for the trial while the tails beyond it turn over. 10 robots, the committed
+  grid's best static cell (P e->c 0.05, P c->e 0.5), the 180 cm prey."""
+  params = sj.Params()
+  setup = sj.Setup(10, "static", params.prey_distance_for_label(180))
+  _, trace = sj.run_batch(setup, np.arange(4), 0.05, 0.5, 1500, params=params, record=True)
+  n = setup.n_robots
+  state, colour = trace.ctrl.state, trace.ctrl.colour
+  lit = np.isin(state, [CL, CNL]) & trace.ctrl.positioned
+  led = np.where(lit, colour, Colour.EXPLORER)[:, :, None, :]  # as each robot is seen
+  seen = trace.seen[..., :n]
+  sees_explorer = (seen & (led == Colour.EXPLORER)).any(-1)
+  sees_next = (seen & (led == np.asarray(SUCCESSOR)[colour][..., None])).any(-1)
+  free = ~sees_explorer & ~sees_next
+  first = lit & (trace.ctrl.anchor == n)  # joined the nest
+  later_tails = lit & (trace.ctrl.anchor != n) & (state == CL)
+  assert first.sum(-1)[:, 500:].mean() > 1.5  # chains stand from the nest
+  assert free[first].mean() < 0.01
+  assert free[later_tails].mean() > 0.05  # where a chain's tails turn over
+
+
+def test_failed_robots_stand_still_unlit_for_good_and_fail_earlier_at_higher_rates():
+  setup = sj.Setup(5, "moving")
+  rates = np.array([0.0, 1e-9, 0.02, 0.2])  # 1e-9: no failure within the trial
+  out, trace = sj.run_batch(setup, np.zeros(4, int), 0.05, 0.01, 200, record=True,
+                            failure_rate=rates)
+  failed = trace.ctrl.failed
+  assert not failed[:2].any() and failed[3].all(axis=-1)[-1]
+  assert (failed[:, 1:] >= failed[:, :-1]).all()  # never recovers
+  # the failure draw leaves every other stream as it was
+  np.testing.assert_array_equal(trace.pose[0], trace.pose[1])
+  for name in ("state", "colour", "positioned"):
+    np.testing.assert_array_equal(getattr(trace.ctrl, name)[0], getattr(trace.ctrl, name)[1])
+  # common random numbers: the same draws, so a robot fails no later at a higher rate
+  first = np.where(failed.any(1), failed.argmax(1), 10**6)  # (trial, robot) first failed step
+  assert (first[3] <= first[2]).all() and (first[2] < 10**6).any()
+  after = failed[:, 1:] & failed[:, :-1]
+  moved = np.linalg.norm(trace.pose[:, 1:, :, :2] - trace.pose[:, :-1, :, :2], axis=-1)
+  assert np.abs(trace.wheels[:, 1:][after]).max() == 0 and moved[after].max() < 1e-3
+  assert out.n_lit[3] == 0  # all failed: none lit
+  frozen = trace.ctrl.state[:, 1:][after] == trace.ctrl.state[:, :-1][after]
+  assert frozen.all()

@@ -18,8 +18,9 @@ TABLE = os.path.join(SMOKE, "goal_search-moving-d180.parquet")
 
 
 def test_committed_tables_are_the_schema_in_order_and_dtype():
-  frame = pd.read_parquet(TABLE)
+  frame = schema.read_table(TABLE)  # the smoke tables predate the failure rate: read as 0
   assert list(frame.columns) == schema.names(schema.TRIAL)
+  assert schema.problems(pd.read_parquet(TABLE)) == []
   assert schema.problems(frame) == []
   assert schema.conform(frame).equals(frame)
 

@@ -97,7 +97,7 @@ def check_sweep(out_dir: str, partial: bool = False) -> Report:
     report.n_setups += 1
     report.n_trials += len(frame)
     report.n_nan += int(frame["nan"].sum())
-    frames.append(frame)
+    frames.append(schema.with_added(frame))
   if not (partial and report.n_missing):
     report.problems += _check_summary(out_dir, stored, frames)
   return report
@@ -106,6 +106,7 @@ def check_sweep(out_dir: str, partial: bool = False) -> Report:
 def _check_table(frame: pd.DataFrame, spec, config: SweepConfig, expected: pd.DataFrame):
   """Problems of one setup table (list of strings)."""
   problems = schema.problems(frame)
+  frame = schema.with_added(frame)
   if any(c not in frame.columns for c in schema.core()):
     return problems  # the checks below need every core column
   duplicated = int(frame.duplicated(TRIAL_KEYS).sum())
@@ -120,7 +121,8 @@ def _check_table(frame: pd.DataFrame, spec, config: SweepConfig, expected: pd.Da
   if extra:
     problems.append(f"{extra} trial(s) are not in the config")
   constant = {"setup_id": spec.setup_id, "experiment": spec.experiment,
-              "strategy": spec.strategy, "n_robots": spec.n_robots}
+              "strategy": spec.strategy, "n_robots": spec.n_robots,
+              "failure_rate": spec.failure_rate}
   for column, value in constant.items():
     if not (frame[column] == value).all():
       problems.append(f"column {column} is not {value!r} throughout")
@@ -154,12 +156,17 @@ def _check_summary(out_dir: str, stored: dict, frames: list):
   if not frames:
     return []
   written = pd.read_csv(path, comment="#")
+  # a summary older than a column the schema added held its old value throughout
+  written = written.assign(**{name: value for name, value in schema.ADDED.items()
+                              if name not in written.columns})
   with warnings.catch_warnings():
     warnings.simplefilter("ignore", RuntimeWarning)  # NaN trials are counted in the report
     computed = summarize(pd.concat(frames, ignore_index=True))
   keys = ["setup_id", "p_expl_chain", "p_chain_expl"]
   written = written.sort_values(keys).reset_index(drop=True)
   computed = computed.sort_values(keys).reset_index(drop=True)
+  if set(written.columns) == set(computed.columns):
+    written = written[list(computed.columns)]
   if len(written) != len(computed) or list(written.columns) != list(computed.columns):
     return ["summary.csv does not match the tables (rows or columns differ)"]
   for column in computed.columns:

@@ -13,6 +13,7 @@ the horizon, so the Kaplan-Meier estimate is the plain share of trials still wit
 at which that band holds 1/2 (Brookmeyer and Crowley's construction)."""
 
 
+import functools
 import os
 
 import numpy as np
@@ -27,7 +28,7 @@ from swarmjax.analysis.figures import (
   success_over_time_figure,
   survival_figure,
 )
-from swarmjax.analysis.group_size import group_size_figure
+from swarmjax.analysis.against import against_figure
 from swarmjax.analysis.summary import summarize
 from swarmjax.analysis.survival import (
   TIME_METRIC,
@@ -120,7 +121,10 @@ FIGURES = {
     "over_time": [(success_over_time_figure, "over-time", "success over time"),
                   (survival_figure, "survival",
                    "share of trials not yet successful over time (Kaplan-Meier)")],
-    "group_size": [(group_size_figure, "robots", "against the number of robots")],
+    "group_size": [(functools.partial(against_figure, axis="n_robots"), "robots",
+                    "against the number of robots")],
+    "failures": [(functools.partial(against_figure, axis="failure_rate"), "failures",
+                  "against the failure rate")],
 }
 
 

@@ -75,7 +75,7 @@ def straight_chain(n: int, params: Params = Params()):
                                                  np.int32),
                     positioned=np.ones(n, bool), saved=np.zeros(n, np.int32),
                     anchor=np.array([n, *range(n - 1)], np.int32),
-                    join_step=np.arange(n, dtype=np.int32))
+                    join_step=np.arange(n, dtype=np.int32), failed=np.zeros(n, bool))
   return pose, ctrl
 
 

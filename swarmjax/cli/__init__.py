@@ -60,6 +60,11 @@ def build_parser() -> argparse.ArgumentParser:
                      help="the group_size experiment's robot counts (default: "
                      f"{','.join(map(str, full.group_sizes))}): chain formation and goal search "
                      "at each, the start disc scaled past 10 robots (Params.r_init_rule)")
+  sweep.add_argument("--failure-rates", type=parse_list(float, "--failure-rates"),
+                     help="the robot_failures experiment's rates, failures per robot and second "
+                     f"(default: {','.join(f'{r:g}' for r in full.failure_rates)}): chain "
+                     f"formation and goal search of {full.goal_robots} robots at each; a failed "
+                     "robot stands still with its LEDs off for the rest of the trial")
   sweep.add_argument("--prey-distance", type=parse_list(float, "--prey-distance"),
                      help="goal-search prey distances, cm from the nest's edge to the prey's "
                      f"edge (default: {','.join(map(str, full.prey_distances_cm))}: the thesis's "
@@ -235,6 +240,7 @@ def sweep_config(args):
     values.update(PRESETS[args.preset])
   for option, field in (("experiment", "experiments"), ("strategy", "strategies"),
                         ("robots", "robots"), ("group_sizes", "group_sizes"),
+                        ("failure_rates", "failure_rates"),
                         ("prey_distance", "prey_distances_cm"),
                         ("seeds", "seeds"), ("steps", "steps"), ("grid", "grid")):
     if getattr(args, option) is not None:

@@ -38,7 +38,7 @@ class Task:
   """One table made in chunks.
 
   rows: the trials in their order, with columns seed, p_expl_chain, p_chain_expl, strategy and
-  variant (a key of ``models``); setup: the scene (strategy None: its rows choose); frame: (rows,
+  variant (a key of ``models``), and failure_rate where the trials have robot failures; setup: the scene (strategy None: its rows choose); frame: (rows,
   outcome) -> the chunk's table; meta: JSON metadata written into every chunk (the chunk's own
   index, timings, devices and commit are added).
   """
@@ -273,8 +273,9 @@ def _run_program(tasks, physics, steps, chunk, batch, segment, devices, shard, r
     seeds, p_ec, p_ce = validate_batch(setup, params, padded["seed"].to_numpy(),
                                        padded["p_expl_chain"].to_numpy(),
                                        padded["p_chain_expl"].to_numpy(), steps)
+    rates = padded["failure_rate"].fillna(0.0).to_numpy() if "failure_rate" in padded else 0.0
     args = [jax.device_put(x, shard) for x in
-            (seeds, knobs(list(padded["strategy"]), models, p_ec, p_ce))]
+            (seeds, knobs(list(padded["strategy"]), models, p_ec, p_ce, rates))]
     first = [task.name for task, *_ in batch if task.name not in started]
     started.update(first)
     compile_s = 0.0

@@ -58,11 +58,14 @@ class SetupSpec:
   n_robots: int
   prey_label_cm: Optional[float] = None  # goal search: thesis label or plain cm
   prey_distance_m: Optional[float] = None
+  failure_rate: float = 0.0  # robot failures per robot and second
 
   @property
   def setup_id(self) -> str:
+    axis = EXPERIMENTS[self.experiment].axis
     return setup_id(self.experiment, self.strategy, self.n_robots, self.prey_label_cm,
-                    with_robots=EXPERIMENTS[self.experiment].axis == "n_robots")
+                    with_robots=axis == "n_robots",
+                    failure_rate=self.failure_rate if axis == "failure_rate" else None)
 
   @property
   def has_prey(self) -> bool:
@@ -87,6 +90,16 @@ def _group_size_specs(config, name: str) -> list:
   metres = config.params.prey_distance_for_label
   return [SetupSpec(name, s, int(n), d, None if d is None else metres(d))
           for s in config.strategies for n in config.group_sizes
+          for d in (None, *config.prey_distances_cm)]
+
+
+def _robot_failures_specs(config, name: str) -> list:
+  """Chain formation (no prey) and goal search at every prey distance, the goal-search group,
+  for every failure rate."""
+  metres = config.params.prey_distance_for_label
+  return [SetupSpec(name, s, int(config.goal_robots), d, None if d is None else metres(d),
+                    float(rate))
+          for s in config.strategies for rate in config.failure_rates
           for d in (None, *config.prey_distances_cm)]
 
 
@@ -125,6 +138,21 @@ EXPERIMENTS = {
                      "{r.max_distance_m_mean:.2f} +- {r.max_distance_m_sd:.2f}"),
                     ("chains", "{r.n_chains_mean:.2f} +- {r.n_chains_sd:.2f}")),
         figures=("group_size",), maps=False),
+    # Beyond the thesis: robots that fail while they work (a failed robot stands still, unlit,
+    # an obstacle for good), chain formation and goal search against the failure rate.
+    "robot_failures": Experiment(
+        _robot_failures_specs, has_prey=True, axis="failure_rate",
+        axis_title="{:g} failures / robot / s",
+        measures=(("n_chains", "number of chains"),
+                  ("max_distance_m", "max distance from the nest (m)"),
+                  ("success", "success rate")),
+        best_by=(("success_rate", False), ("max_distance_m_mean", False)),
+        best_table=(("success (95% interval)",
+                     "{r.success_rate:.2f} ({r.success_low95:.2f}-{r.success_high95:.2f})"),
+                    ("max distance (m)",
+                     "{r.max_distance_m_mean:.2f} +- {r.max_distance_m_sd:.2f}"),
+                    ("chains", "{r.n_chains_mean:.2f} +- {r.n_chains_sd:.2f}")),
+        figures=("failures",), maps=False),
 }
 # The experiments of the thesis, the design a sweep runs by default.
 THESIS_EXPERIMENTS = ("chain_formation", "goal_search")
@@ -139,6 +167,9 @@ class SweepConfig:
   robots: tuple = (5, 10)  # chain formation group sizes
   goal_robots: int = 10  # goal search group size
   group_sizes: tuple = (5, 10, 20, 40, 80)  # the group_size experiment's robot counts
+  # the robot_failures experiment's rates, per robot and second: by the end of 1,000 s about
+  # 0, 10%, 26% and 63% of the robots have failed
+  failure_rates: tuple = (0.0, 1e-4, 3e-4, 1e-3)
   prey_distances_cm: tuple = GOAL_SEARCH_LABELS_CM
   seeds: tuple = tuple(range(100))
   steps: int = 10_000
@@ -148,8 +179,8 @@ class SweepConfig:
   model: Model = Model()
 
   def __post_init__(self):
-    for name in ("experiments", "strategies", "robots", "group_sizes", "prey_distances_cm",
-                 "seeds", "grid"):
+    for name in ("experiments", "strategies", "robots", "group_sizes", "failure_rates",
+                 "prey_distances_cm", "seeds", "grid"):
       object.__setattr__(self, name, tuple(getattr(self, name)))
     _require(self.experiments, "no experiment selected")
     for e in self.experiments:
@@ -165,12 +196,16 @@ class SweepConfig:
       _require(math.isfinite(d) and d > 0,
                f"prey distance {d} cm: the prey must lie outside the nest (nest edge to prey "
                "edge > 0)")
+    for rate in self.failure_rates:
+      _require(isinstance(rate, (int, float, np.floating)) and not isinstance(rate, bool)
+               and math.isfinite(rate) and rate >= 0,
+               f"failure rates must be numbers >= 0 (per robot and second), got {rate!r}")
     _require(self.seeds, "no seeds selected")
     for s in self.seeds:
       _require(isinstance(s, (int, np.integer)) and not isinstance(s, bool) and 0 <= s < 2**31,
                f"seeds must be integers in [0, 2**31), got {s!r}")
-    for name in ("experiments", "strategies", "robots", "group_sizes", "prey_distances_cm",
-                 "seeds"):
+    for name in ("experiments", "strategies", "robots", "group_sizes", "failure_rates",
+                 "prey_distances_cm", "seeds"):
       values = getattr(self, name)
       repeated = sorted({v for v in values if values.count(v) > 1}, key=str)
       _require(not repeated, f"{name.replace('_cm', '').replace('_', ' ')} must not repeat; "

@@ -12,11 +12,12 @@ from swarmjax.sim.setup import Setup, setup_id
 
 
 def outcome_frame(setup: Setup, seeds, p_expl_chain, p_chain_expl, outcome: Outcome,
-                  prey_label_cm=None, experiment=None) -> pd.DataFrame:
+                  prey_label_cm=None, experiment=None, failure_rate=0.0) -> pd.DataFrame:
   """One row per trial, in the sweep tables' columns (``schema.TRIAL``): the setup, its
   inputs and its measures (SI units; ``prey_distance_cm`` is the prey's label, by default its
   distance in cm; ``experiment`` a name of swarmjax.runs.design.EXPERIMENTS, by default the thesis's
-  experiment with or without a prey)."""
+  experiment with or without a prey; ``failure_rate`` the trials' robot failures per robot and
+  second)."""
   if experiment is None:
     experiment = "goal_search" if setup.has_prey else "chain_formation"
   seeds = np.asarray(seeds)
@@ -27,11 +28,15 @@ def outcome_frame(setup: Setup, seeds, p_expl_chain, p_chain_expl, outcome: Outc
       "setup_id": setup_id(experiment, setup.strategy, setup.n_robots,
                            None if not setup.has_prey else prey_label_cm,
                            with_robots=experiment in EXPERIMENTS
-                           and EXPERIMENTS[experiment].axis == "n_robots"),
+                           and EXPERIMENTS[experiment].axis == "n_robots",
+                           failure_rate=(failure_rate if experiment in EXPERIMENTS
+                                         and EXPERIMENTS[experiment].axis == "failure_rate"
+                                         else None)),
       "experiment": experiment,
       "strategy": setup.strategy,
       "n_robots": setup.n_robots,
       "prey_distance_cm": np.nan if prey_label_cm is None else float(prey_label_cm),
+      "failure_rate": float(failure_rate),
       "prey_distance_m": np.nan if setup.prey_distance is None else setup.prey_distance,
       "p_expl_chain": np.broadcast_to(np.asarray(p_expl_chain, float), seeds.shape),
       "p_chain_expl": np.broadcast_to(np.asarray(p_chain_expl, float), seeds.shape),

@@ -9,6 +9,7 @@ import pandas as pd
 
 from swarmjax.checks import require
 from swarmjax.runs.design import SweepConfig
+from swarmjax.runs.schema import read_table
 from swarmjax.runs.storage import (
   metadata,
   read_metadata,
@@ -56,11 +57,11 @@ def merge_shards(shards: list, out_dir: str, report: bool = True) -> SweepConfig
     for path in paths:
       require(os.path.exists(path), f"{path} is missing: finish that shard first")
     metas = [read_metadata(p) for p in paths]
-    table = pd.concat([pd.read_parquet(p) for p in paths], ignore_index=True)
+    table = pd.concat([read_table(p) for p in paths], ignore_index=True)
     table = order.merge(table, on=keys, how="left", validate="one_to_one")
     require(len(table) == len(order) and table["setup_id"].notna().all(),
             f"{spec.setup_id}: the shards' tables do not hold every trial of the design once")
-    table = table[pd.read_parquet(paths[0]).columns]
+    table = table[read_table(paths[0]).columns]
     batches = {b for m in metas for b in (m.get("chunk_batches") or [m.get("batch")])}
     write_parquet(table, os.path.join(out_dir, f"{spec.setup_id}.parquet"), metadata(
         design, setup_id=spec.setup_id, batch=batches.pop() if len(batches) == 1 else None,

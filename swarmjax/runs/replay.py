@@ -13,6 +13,7 @@ from swarmjax.checks import require
 from swarmjax.runs.chunks import Segmented
 from swarmjax.runs.design import SEGMENT_STEPS, SweepConfig
 from swarmjax.runs.frames import outcome_frame
+from swarmjax.runs.schema import read_table
 from swarmjax.runs.storage import read_metadata, recorded_metadata
 from swarmjax.sim.batch import compiled_batch, compiled_segments, validate_batch
 from swarmjax.sim.knobs import knobs
@@ -29,7 +30,7 @@ def recorded_trial(out_dir: str, setup_id: str, p_expl_chain: float, p_chain_exp
           f"{', '.join(specs)}")
   path = os.path.join(out_dir, f"{setup_id}.parquet")
   require(os.path.exists(path), f"{path} is not written yet (the setup is unfinished)")
-  table, meta = pd.read_parquet(path), read_metadata(path)
+  table, meta = read_table(path), read_metadata(path)
   hit = np.flatnonzero(np.isclose(table.p_expl_chain, p_expl_chain, rtol=1e-9, atol=0)
                        & np.isclose(table.p_chain_expl, p_chain_expl, rtol=1e-9, atol=0)
                        & (table.seed == seed))
@@ -52,7 +53,8 @@ def replay(out_dir: str, setup_id: str, p_expl_chain: float, p_chain_expl: float
   seeds, p_ec, p_ce = validate_batch(setup, config.params, np.full(size, seed),
                                      np.full(size, p_expl_chain), np.full(size, p_chain_expl),
                                      config.steps)
-  k = jax.tree_util.tree_map(jnp.asarray, knobs([spec.strategy] * size, config.model, p_ec, p_ce))
+  k = jax.tree_util.tree_map(jnp.asarray, knobs([spec.strategy] * size, config.model, p_ec, p_ce,
+                                                 spec.failure_rate))
   mjx_model = compiled_segments(setup, config.params, config.physics, config.steps)[0]
   seeds = jnp.asarray(seeds)
   program = Segmented(setup, config.params, config.physics, config.steps, SEGMENT_STEPS,
@@ -60,7 +62,8 @@ def replay(out_dir: str, setup_id: str, p_expl_chain: float, p_chain_expl: float
   outcome = program(mjx_model, seeds, k, lambda done, seconds: True)
   outcome = jax.tree_util.tree_map(lambda x: np.asarray(x)[:1], outcome)
   again = outcome_frame(setup, [row.seed], [row.p_expl_chain], [row.p_chain_expl], outcome,
-                        prey_label_cm=spec.prey_label_cm, experiment=spec.experiment).iloc[0]
+                        prey_label_cm=spec.prey_label_cm, experiment=spec.experiment,
+                        failure_rate=spec.failure_rate).iloc[0]
   trace = None
   if record:
     mjx_model, traced = compiled_batch(setup, config.params, config.physics, config.steps,

@@ -36,7 +36,10 @@ SETUP = (
     Column("strategy", "str", "", "a row of config.STRATEGY_TERMS"),
     Column("n_robots", "int64", "", "robots in the trial"),
     Column("prey_distance_cm", "float64", "cm", "the prey's label; empty without a prey"),
+    Column("failure_rate", "float64", "1/s", "robot failures per robot and second (0: none)"),
 )
+# Columns a table written before they existed lacks, and what such a table held.
+ADDED = {"failure_rate": 0.0}
 PAIR = (
     Column("p_expl_chain", "float64", "", "P explorer -> chain-member"),
     Column("p_chain_expl", "float64", "", "P chain-member -> explorer"),
@@ -95,14 +98,32 @@ def _dtype_is(series: pd.Series, dtype: str) -> bool:
   return str(series.dtype) == dtype
 
 
+def with_added(frame: pd.DataFrame) -> pd.DataFrame:
+  """A table read back from disk with the ``ADDED`` columns it predates filled in, in their
+  places (a table of the thesis's experiments written before robot failures ran without any)."""
+  missing = [c for c in TRIAL if c.name in ADDED and c.name not in frame.columns]
+  if not missing:
+    return frame
+  frame = frame.assign(**{c.name: pd.Series(ADDED[c.name], frame.index, c.dtype)
+                          for c in missing})
+  order = [c.name for c in TRIAL if c.name in frame.columns]
+  return frame[order + [c for c in frame.columns if c not in order]]
+
+
+def read_table(path: str) -> pd.DataFrame:
+  """A trial table from its parquet file, ``with_added``."""
+  return with_added(pd.read_parquet(path))
+
+
 def problems(frame: pd.DataFrame) -> list:
   """What in a trial table read back from disk departs from the schema (list of strings). The
   diagnostics are all there or all absent: tables written before they existed (results/sweep-v1)
-  lack them."""
+  lack them; an ``ADDED`` column may be absent (a table older than it)."""
   found = []
   have = set(frame.columns)
   diagnostics = names(DIAGNOSTICS)
-  required = [c for c in TRIAL if c.name not in diagnostics or have & set(diagnostics)]
+  required = [c for c in TRIAL if (c.name not in diagnostics or have & set(diagnostics))
+              and (c.name not in ADDED or c.name in have)]
   missing = [c.name for c in required if c.name not in have]
   known = set(names(TRIAL))
   extra = [name for name in frame.columns if name not in known]

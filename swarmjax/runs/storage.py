@@ -206,8 +206,8 @@ def read_trials(out_dir: str) -> pd.DataFrame:
   paths = sorted(p for p in names if os.path.exists(os.path.join(out_dir, p)))
   if not paths:
     raise ValueError(f"no trial tables (*.parquet) in {out_dir!r}")
-  return pd.concat([pd.read_parquet(os.path.join(out_dir, p)) for p in paths],
-                   ignore_index=True)
+  from swarmjax.runs.schema import read_table  # here: the schema imports jax, the CLI's help not
+  return pd.concat([read_table(os.path.join(out_dir, p)) for p in paths], ignore_index=True)
 
 
 def clear_sweep(out_dir: str) -> None:

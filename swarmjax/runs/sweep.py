@@ -216,10 +216,12 @@ def _task(spec: SetupSpec, config: SweepConfig, trials: pd.DataFrame, out_dir: s
   def frame(rows, outcome):
     return outcome_frame(setup, rows["seed"].to_numpy(), rows["p_expl_chain"].to_numpy(),
                          rows["p_chain_expl"].to_numpy(), outcome,
-                         prey_label_cm=spec.prey_label_cm, experiment=spec.experiment)
+                         prey_label_cm=spec.prey_label_cm, experiment=spec.experiment,
+                         failure_rate=spec.failure_rate)
 
   return Task(name=spec.setup_id, setup=setup, params=config.params,
-              rows=trials.assign(strategy=spec.strategy, variant=""), models={"": config.model},
+              rows=trials.assign(strategy=spec.strategy, variant="",
+                                 failure_rate=spec.failure_rate), models={"": config.model},
               chunk_dir=os.path.join(out_dir, ".chunks", spec.setup_id), frame=frame,
               meta=metadata(config, setup_id=spec.setup_id))
 

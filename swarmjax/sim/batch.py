@@ -82,13 +82,21 @@ def _compiled_scenario(scene: Setup, params: Params, physics: Physics, n_steps: 
 
 def run_scenario(setup: Setup, pose, ctrl, n_steps: int, seed: int = 0, p_expl_chain=0.01,
                  p_chain_expl=0.001, params: Params = Params(), physics: Physics = Physics(),
-                 model: Model = Model()):
+                 model: Model = Model(), failure_rate=0.0):
   """One scripted trial from a given pose (n, 3) and controller; returns (Outcome, Trace)."""
   seeds, p_ec, p_ce = validate_batch(setup, params, [seed], p_expl_chain, p_chain_expl, n_steps)
   mjx_model, fn = _compiled_scenario(setup.scene(), params, physics, int(n_steps))
-  k = as_jax(one(knobs(setup.strategy, model, p_ec, p_ce), 0))
+  k = as_jax(one(knobs(setup.strategy, model, p_ec, p_ce, check_failure_rates(failure_rate)), 0))
   outcome, trace = fn(mjx_model, seeds[0], k, jnp.asarray(pose, jnp.float32), ctrl)
   return jax.tree_util.tree_map(np.asarray, (outcome, trace))
+
+
+def check_failure_rates(rate):
+  """The failure rates (per robot and second) as an array, refused unless finite and >= 0."""
+  rate = np.asarray(rate, float)
+  if not np.all(np.isfinite(rate) & (rate >= 0)):
+    raise ValueError(f"failure rates must be finite and >= 0 (per robot and second), got {rate}")
+  return rate
 
 
 def validate_batch(setup: Setup, params: Params, seeds, p_expl_chain, p_chain_expl,
@@ -113,11 +121,12 @@ def validate_batch(setup: Setup, params: Params, seeds, p_expl_chain, p_chain_ex
 
 def run_batch(setup: Setup, seeds, p_expl_chain, p_chain_expl, n_steps: int,
               params: Params = Params(), physics: Physics = Physics(), record: bool = False,
-              model: Model = Model(), strategies=None):
+              model: Model = Model(), strategies=None, failure_rate=0.0):
   """Runs one trial per entry of ``seeds`` (probabilities broadcast to its shape).
 
   ``model``: one Model, or one per trial; ``strategies``: one strategy name per trial instead of
-  ``setup.strategy`` (a batch may mix them: they share the compiled program).
+  ``setup.strategy`` (a batch may mix them: they share the compiled program); ``failure_rate``:
+  robot failures per robot and second, one or one per trial (0: none).
   Returns an ``Outcome`` of numpy arrays with a leading trial axis (and the ``Trace`` too when
   ``record``).
   """
@@ -125,7 +134,8 @@ def run_batch(setup: Setup, seeds, p_expl_chain, p_chain_expl, n_steps: int,
   strategy = setup.strategy if strategies is None else list(strategies)
   if strategy is None:
     raise ValueError("a setup without a strategy needs one strategy per trial (strategies=)")
-  k = knobs(strategy, model if isinstance(model, Model) else list(model), p_ec, p_ce)
+  k = knobs(strategy, model if isinstance(model, Model) else list(model), p_ec, p_ce,
+            check_failure_rates(failure_rate))
   if k.p_expl_chain.shape != seeds.shape:
     raise ValueError(f"{seeds.shape[0]} seeds but knobs for shape {k.p_expl_chain.shape}")
   mjx_model, fn = compiled_batch(setup, params, physics, int(n_steps), record)

@@ -101,8 +101,9 @@ class Controller:
   state: State code; colour: chain colour (BLUE/GREEN/RED) while in a chain state;
   positioned: LEDs lit; saved: explorer sub-state held before getting lost;
   anchor: scene index of the chain-member joined (n for the nest; -1 none), and join_step: the
-  control step of the last join. The last two are bookkeeping for tests and metrics: the
-  controller itself never reads them.
+  control step of the last join (bookkeeping for tests and metrics: the controller itself never
+  reads them); failed: the robot has failed (``Knobs.failure_rate``): it stands still with its
+  LEDs off and its registers frozen, for good.
   """
 
   state: jax.Array
@@ -111,6 +112,7 @@ class Controller:
   saved: jax.Array
   anchor: jax.Array
   join_step: jax.Array
+  failed: jax.Array = False
 
 
 def initial_controller(n_robots: int) -> Controller:
@@ -118,12 +120,22 @@ def initial_controller(n_robots: int) -> Controller:
   zeros = jnp.zeros(n_robots, jnp.int32)
   return Controller(state=zeros + State.FORWARD_EXPLORER, colour=zeros + Colour.NONE,
                     positioned=jnp.zeros(n_robots, bool), saved=zeros + State.FORWARD_EXPLORER,
-                    anchor=zeros - 1, join_step=zeros - 1)
+                    anchor=zeros - 1, join_step=zeros - 1, failed=jnp.zeros(n_robots, bool))
 
 
 def lit(ctrl: Controller):
-  """Chain-members with their LEDs on."""
-  return is_chain_state(ctrl.state) & ctrl.positioned
+  """Chain-members with their LEDs on (a failed robot's are off)."""
+  return is_chain_state(ctrl.state) & ctrl.positioned & ~ctrl.failed
+
+
+def fail(ctrl: Controller, new: Controller, row, u_fail, knobs: Knobs, params: Params):
+  """Robot failures after one robot's transition: a robot that has failed, or fails now (a draw
+  ``u_fail`` below ``failure_rate`` x ``t_control``, so a failure comes at a rate per second),
+  keeps its registers from before the step and is marked failed. Returns (registers, row)."""
+  failed = ctrl.failed | (u_fail < knobs.failure_rate * params.t_control)
+  frozen = dataclasses.replace(ctrl, failed=jnp.asarray(True))
+  out = jax.tree_util.tree_map(lambda a, b: jnp.where(failed, a, b), frozen, new)
+  return out, jnp.where(failed, -1, row)
 
 
 def led_colour(ctrl: Controller):
@@ -253,5 +265,6 @@ def transition(ctrl: Controller, objects: Objects, u, knobs: Knobs, step, params
   new = Controller(state=state.astype(jnp.int32), colour=colour.astype(jnp.int32),
                    positioned=positioned, saved=saved.astype(jnp.int32),
                    anchor=jnp.where(joins, joined_member, ctrl.anchor).astype(jnp.int32),
-                   join_step=jnp.where(joins, step, ctrl.join_step).astype(jnp.int32))
+                   join_step=jnp.where(joins, step, ctrl.join_step).astype(jnp.int32),
+                   failed=ctrl.failed)
   return new, jnp.where(fired, row, -1)

@@ -66,12 +66,15 @@ class Setup:
 
 
 def setup_id(experiment: str, strategy: str, n_robots: int,
-             prey_label_cm: Optional[float] = None, with_robots: bool = False) -> str:
+             prey_label_cm: Optional[float] = None, with_robots: bool = False,
+             failure_rate: Optional[float] = None) -> str:
   """The name of a setup's table: ``chain_formation-moving-n10``, ``goal_search-static-d180``
-  (a prey label of 247.5 cm reads ``d247p5``), and with ``with_robots`` both where there is a
-  prey: ``group_size-moving-n20-d180``."""
+  (a prey label of 247.5 cm reads ``d247p5``), with ``with_robots`` both where there is a
+  prey (``group_size-moving-n20-d180``), and a ``failure_rate`` last
+  (``robot_failures-moving-d180-f0p0005``; 1e-05 reads ``f1em05``)."""
+  rate = "" if failure_rate is None else f"-f{failure_rate:g}".replace("e-", "em")
   if prey_label_cm is None:
-    return f"{experiment}-{strategy}-n{n_robots}"
+    return f"{experiment}-{strategy}-n{n_robots}{rate}".replace(".", "p")
   robots = f"-n{n_robots}" if with_robots else ""
-  return f"{experiment}-{strategy}{robots}-d{prey_label_cm:g}".replace(".", "p")
+  return f"{experiment}-{strategy}{robots}-d{prey_label_cm:g}{rate}".replace(".", "p")
 

@@ -4,7 +4,9 @@ physics) and the rollout as a ``lax.scan`` over control steps.
 Everything here is written for a single trial; ``swarmjax.sim.batch`` vmaps it over seeds and
 parameter pairs. Random streams depend on the seed alone (common random numbers): the seed's
 key is split into a placement key and a run key; step ``t`` uses ``fold_in(run_key, t)``, split
-once per robot, and each robot's key is split into camera, proximity and decision keys.
+once per robot, and each robot's key is split into camera, proximity and decision keys; the
+failure draw folds a constant into the robot's key, so it leaves the other streams as they are
+and a robot fails at the same or an earlier step at any higher failure rate.
 """
 
 import dataclasses
@@ -22,6 +24,7 @@ from swarmjax.sim.controller import (
   TABLE_COND,
   Cond,
   Controller,
+  fail,
   initial_controller,
   led_colour,
   lit,
@@ -47,6 +50,7 @@ CAMERA_FUNCTIONS = {
                                                num_warps=physics.camera_threads // 32)}
 PLACEMENT_CANDIDATES = 64  # rejection-sampling candidates per robot
 PLACEMENT_MARGIN = 1e-3  # m of free space around each placed robot
+FAILURE_STREAM = 0x0FA1  # folded into a robot's step key for its failure draw
 
 
 @dataclasses.dataclass(frozen=True)
@@ -179,8 +183,10 @@ def control(ctrl: Controller, pose, truth: Objects, scene: Scene, key, knobs: Kn
     perceived = add_camera_noise(k_cam, truth_i, palette, p)
     activation = add_proximity_noise(k_prox, proximity(index, pose_i, scene, p), p)
     new, row = transition(ctrl_i, perceived, decision_draw(k_u), knobs, step, p)
+    u_fail = jax.random.uniform(jax.random.fold_in(key_i, FAILURE_STREAM))
+    new, row = fail(ctrl_i, new, row, u_fail, knobs, p)
     wheels = wheel_speeds(behaviour(new, perceived, activation, knobs, p))
-    return new, row, wheels
+    return new, row, jnp.where(new.failed, 0.0, wheels)
 
   return jax.vmap(one_robot)(jnp.arange(w.n_robots), pose, truth, ctrl,
                              robot_keys(key, w.n_robots))
