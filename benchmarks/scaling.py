@@ -5,10 +5,11 @@ default physics at each robot count, in one process on one device, and a figure 
 
 Chain formation, moving strategy, the bench's cells (``bench.bench_cells``); the start disc
 follows ``Params.r_init_rule``. Memory per trial is XLA's own count of the compiled batch
-(arguments, outputs and temporaries, ``memory_analysis``) divided by the batch; beside it the device's own peak, where its backend counts it. Writes
-``scaling-<device>-<first>to<last>.json`` (naming the commit; rewritten after each size) and
-``.png`` to --out (default results/tmp/bench/); ``--plot JSON`` draws the figure of a JSON
-written before (on a machine without matplotlib, say).
+(arguments, outputs and temporaries, ``memory_analysis``) divided by the batch; beside it the
+device's own peak, where its backend counts it. Writes ``scaling-<device>-<first>to<last>.json``
+(naming the commit; rewritten after each size) and ``.png`` to --out (default
+results/tmp/bench/); ``--plot JSON`` draws the figure of a JSON written before (on a machine
+without matplotlib, say).
 """
 
 import argparse

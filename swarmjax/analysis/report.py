@@ -19,6 +19,7 @@ import os
 import numpy as np
 import pandas as pd
 
+from swarmjax.analysis.against import against_figure
 from swarmjax.analysis.figures import (
   _shared_scale,
   distance_figure,
@@ -28,7 +29,6 @@ from swarmjax.analysis.figures import (
   success_over_time_figure,
   survival_figure,
 )
-from swarmjax.analysis.against import against_figure
 from swarmjax.analysis.summary import summarize
 from swarmjax.analysis.survival import (
   TIME_METRIC,

@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 
 from swarmjax.runs.design import EXPERIMENTS
-from swarmjax.runs.schema import PAIR, SETUP, SUMMARY_MEANS, names
+from swarmjax.runs.schema import PAIR, SETUP, SUMMARY_MEANS, names, with_added
 
 SETUP_COLUMNS = names(SETUP)
 PAIR_COLUMNS = names(PAIR)
@@ -34,7 +34,9 @@ def wilson_interval(successes, trials, z: float = Z95):
 
 
 def summarize(trials: pd.DataFrame) -> pd.DataFrame:
-  """One row per (setup, pair) of a trial table (columns as written by the sweep)."""
+  """One row per (setup, pair) of a trial table (columns as written by the sweep; one older
+  than a column the schema added reads as ``schema.ADDED`` says)."""
+  trials = with_added(trials)
   n_nan = int(trials["nan"].sum())
   if n_nan:
     warnings.warn(f"{n_nan} trial(s) produced NaN and are left out of the summary means",

@@ -38,9 +38,10 @@ class Task:
   """One table made in chunks.
 
   rows: the trials in their order, with columns seed, p_expl_chain, p_chain_expl, strategy and
-  variant (a key of ``models``), and failure_rate where the trials have robot failures; setup: the scene (strategy None: its rows choose); frame: (rows,
-  outcome) -> the chunk's table; meta: JSON metadata written into every chunk (the chunk's own
-  index, timings, devices and commit are added).
+  variant (a key of ``models``), and failure_rate where the trials have robot failures; setup:
+  the scene (strategy None: its rows choose); frame: (rows, outcome) -> the chunk's table; meta:
+  JSON metadata written into every chunk (the chunk's own index, timings, devices and commit are
+  added).
   """
 
   name: str

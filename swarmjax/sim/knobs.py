@@ -22,8 +22,9 @@ class Knobs:
   batch.
 
   p_expl_chain, p_chain_expl: float32; failure_rate: float32, robot failures per robot and
-  second (0: none); terms: (len(MEMBER_TERMS),) float32 strategy multipliers; readings: (len(CHOICES),) int32, the code of each open reading of ``Model`` (its
-  index in config's tuple of choices), in CHOICES order. A new reading is a new CHOICES entry
+  second (0: none); terms: (len(MEMBER_TERMS),) float32 strategy multipliers; readings:
+  (len(CHOICES),) int32, the code of each open reading of ``Model`` (its index in config's tuple
+  of choices), in CHOICES order. A new reading is a new CHOICES entry
   and a Model field; nothing here changes.
   """
 
