@@ -14,7 +14,8 @@ from swarmjax.sim.model import STRATEGIES
 
 @dataclasses.dataclass(frozen=True)
 class Axis:
-  """A setup column to draw against: its label, scale and the figure's title."""
+  """A setup column to draw against: its label, scale (log, or symlog for one that holds 0) and
+  the figure's title."""
 
   column: str
   label: str
@@ -26,7 +27,7 @@ class Axis:
 AXES = {
     "n_robots": Axis("n_robots", "robots", "log",
                      "group size: chain formation and goal search against the number of robots"),
-    "failure_rate": Axis("failure_rate", "robot failures per robot and second", "linear",
+    "failure_rate": Axis("failure_rate", "robot failures per robot and second", "symlog",
                          "robot failures: chain formation and goal search against the failure "
                          "rate"),
 }
@@ -70,7 +71,7 @@ def against_figure(trials: pd.DataFrame, path, axis: str = "n_robots"):
     for s, rows in grid_means(chains, column, axis).groupby("strategy", sort=False):
       ax.errorbar(rows[axis], rows["mean"], yerr=rows["half"], marker="o", capsize=3,
                   color=STRATEGY_COLOURS[s], label=s)
-    ax.set(xscale=a.scale, xlabel=a.label, ylabel=label, title=f"chain formation: {label}")
+    ax.set(xlabel=a.label, ylabel=label, title=f"chain formation: {label}")
     _ticks(ax, values, a)
     ax.legend(fontsize=7)
   if len(goal):
@@ -84,7 +85,7 @@ def against_figure(trials: pd.DataFrame, path, axis: str = "n_robots"):
                     yerr=[rows["success"] - rows["low"], rows["high"] - rows["success"]],
                     marker="o", capsize=3, alpha=shades[label], color=STRATEGY_COLOURS[s],
                     label=f"prey {label:g} cm")
-      ax.set(xscale=a.scale, xlabel=a.label, ylabel="success rate", ylim=(-0.02, 1.02),
+      ax.set(xlabel=a.label, ylabel="success rate", ylim=(-0.02, 1.02),
              title=f"goal search, {s}: success")
       _ticks(ax, values, a)
       ax.legend(fontsize=7)
@@ -97,6 +98,13 @@ def against_figure(trials: pd.DataFrame, path, axis: str = "n_robots"):
 
 
 def _ticks(ax, values, a: Axis) -> None:
-  ax.set_xticks(values, [a.tick.format(v) for v in values],
-                rotation=0 if a.scale == "log" else 30)
+  """The axis's scale (symlog: linear below its smallest value above 0, so 0 has a place) and a
+  tick at every value."""
+  if a.scale == "symlog":
+    positive = [v for v in values if v > 0]
+    ax.set_xscale("symlog", linthresh=min(positive) if positive else 1.0, linscale=0.5)
+  else:
+    ax.set_xscale(a.scale)
+  ax.set_xticks(values, [a.tick.format(v) for v in values], rotation=0)
   ax.minorticks_off()
+  ax.margins(x=0.06)
