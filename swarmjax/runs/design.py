@@ -62,10 +62,8 @@ class SetupSpec:
 
   @property
   def setup_id(self) -> str:
-    axis = EXPERIMENTS[self.experiment].axis
-    return setup_id(self.experiment, self.strategy, self.n_robots, self.prey_label_cm,
-                    with_robots=axis == "n_robots",
-                    failure_rate=self.failure_rate if axis == "failure_rate" else None)
+    return table_name(self.experiment, self.strategy, self.n_robots, self.prey_label_cm,
+                      self.failure_rate)
 
   @property
   def has_prey(self) -> bool:
@@ -73,6 +71,15 @@ class SetupSpec:
 
   def setup(self) -> Setup:
     return Setup(self.n_robots, self.strategy, self.prey_distance_m)
+
+
+def table_name(experiment: str, strategy: str, n_robots: int, prey_label_cm=None,
+               failure_rate: float = 0.0) -> str:
+  """The setup id of a table: ``sim.setup.setup_id``, naming the robot count or the failure rate
+  where they are the experiment's axis (an experiment outside EXPERIMENTS names neither)."""
+  axis = EXPERIMENTS[experiment].axis if experiment in EXPERIMENTS else None
+  return setup_id(experiment, strategy, n_robots, prey_label_cm, with_robots=axis == "n_robots",
+                  failure_rate=failure_rate if axis == "failure_rate" else None)
 
 
 def _chain_formation_specs(config, name: str) -> list:
@@ -103,6 +110,21 @@ def _robot_failures_specs(config, name: str) -> list:
           for d in (None, *config.prey_distances_cm)]
 
 
+# What the experiments beyond the thesis share: chain formation (no prey) and goal search in one
+# record, drawn against their axis rather than as cell maps.
+_BOTH_TASKS = dict(
+    has_prey=True,
+    measures=(("n_chains", "number of chains"),
+              ("max_distance_m", "max distance from the nest (m)"),
+              ("success", "success rate")),
+    best_by=(("success_rate", False), ("max_distance_m_mean", False)),
+    best_table=(("success (95% interval)",
+                 "{r.success_rate:.2f} ({r.success_low95:.2f}-{r.success_high95:.2f})"),
+                ("max distance (m)", "{r.max_distance_m_mean:.2f} +- {r.max_distance_m_sd:.2f}"),
+                ("chains", "{r.n_chains_mean:.2f} +- {r.n_chains_sd:.2f}")),
+    maps=False)
+
+
 EXPERIMENTS = {
     "chain_formation": Experiment(
         _chain_formation_specs, has_prey=False, axis="n_robots",
@@ -127,32 +149,13 @@ EXPERIMENTS = {
     # search, on the thesis's grid. Its setups with a prey are goal search, the others chain
     # formation; a setup's id names its group size (and prey label).
     "group_size": Experiment(
-        _group_size_specs, has_prey=True, axis="n_robots", axis_title="{:.0f} robots",
-        measures=(("n_chains", "number of chains"),
-                  ("max_distance_m", "max distance from the nest (m)"),
-                  ("success", "success rate")),
-        best_by=(("success_rate", False), ("max_distance_m_mean", False)),
-        best_table=(("success (95% interval)",
-                     "{r.success_rate:.2f} ({r.success_low95:.2f}-{r.success_high95:.2f})"),
-                    ("max distance (m)",
-                     "{r.max_distance_m_mean:.2f} +- {r.max_distance_m_sd:.2f}"),
-                    ("chains", "{r.n_chains_mean:.2f} +- {r.n_chains_sd:.2f}")),
-        figures=("group_size",), maps=False),
+        _group_size_specs, axis="n_robots", axis_title="{:.0f} robots",
+        figures=("group_size",), **_BOTH_TASKS),
     # Beyond the thesis: robots that fail while they work (a failed robot stands still, unlit,
     # an obstacle for good), chain formation and goal search against the failure rate.
     "robot_failures": Experiment(
-        _robot_failures_specs, has_prey=True, axis="failure_rate",
-        axis_title="{:g} failures / robot / s",
-        measures=(("n_chains", "number of chains"),
-                  ("max_distance_m", "max distance from the nest (m)"),
-                  ("success", "success rate")),
-        best_by=(("success_rate", False), ("max_distance_m_mean", False)),
-        best_table=(("success (95% interval)",
-                     "{r.success_rate:.2f} ({r.success_low95:.2f}-{r.success_high95:.2f})"),
-                    ("max distance (m)",
-                     "{r.max_distance_m_mean:.2f} +- {r.max_distance_m_sd:.2f}"),
-                    ("chains", "{r.n_chains_mean:.2f} +- {r.n_chains_sd:.2f}")),
-        figures=("failures",), maps=False),
+        _robot_failures_specs, axis="failure_rate", axis_title="{:g} failures / robot / s",
+        figures=("failures",), **_BOTH_TASKS),
 }
 # The experiments of the thesis, the design a sweep runs by default.
 THESIS_EXPERIMENTS = ("chain_formation", "goal_search")

@@ -3,12 +3,12 @@
 import numpy as np
 import pandas as pd
 
-from swarmjax.runs.design import EXPERIMENTS
+from swarmjax.runs.design import table_name
 from swarmjax.runs.schema import conform
 from swarmjax.sim.codes import State
 from swarmjax.sim.controller import Cond
 from swarmjax.sim.metrics import Outcome
-from swarmjax.sim.setup import Setup, setup_id
+from swarmjax.sim.setup import Setup
 
 
 def outcome_frame(setup: Setup, seeds, p_expl_chain, p_chain_expl, outcome: Outcome,
@@ -25,13 +25,8 @@ def outcome_frame(setup: Setup, seeds, p_expl_chain, p_chain_expl, outcome: Outc
   if setup.has_prey and prey_label_cm is None:
     prey_label_cm = round(setup.prey_distance * 100, 6)
   frame = pd.DataFrame({
-      "setup_id": setup_id(experiment, setup.strategy, setup.n_robots,
-                           None if not setup.has_prey else prey_label_cm,
-                           with_robots=experiment in EXPERIMENTS
-                           and EXPERIMENTS[experiment].axis == "n_robots",
-                           failure_rate=(failure_rate if experiment in EXPERIMENTS
-                                         and EXPERIMENTS[experiment].axis == "failure_rate"
-                                         else None)),
+      "setup_id": table_name(experiment, setup.strategy, setup.n_robots,
+                             prey_label_cm if setup.has_prey else None, failure_rate),
       "experiment": experiment,
       "strategy": setup.strategy,
       "n_robots": setup.n_robots,
