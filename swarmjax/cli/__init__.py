@@ -5,6 +5,7 @@ calls the library; what it does lives in the layer it belongs to."""
 import argparse
 import dataclasses
 import os
+import signal
 import sys
 
 from swarmjax import __version__ as VERSION
@@ -320,6 +321,11 @@ def main(argv=None) -> int:
         print(f"tables and figures in {args.out}")
       else:
         print(f"unfinished ({status}): rerun the same command to carry on ({args.out})")
+      if status == "interrupted":
+        # Everything finished is written: a second Ctrl-C during the interpreter's teardown
+        # (which puts back the default handler) would end the process by the signal instead of
+        # with the interrupted run's status.
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
       return SWEEP_EXIT[status]
     elif args.command == "report":
       from swarmjax.analysis.report import write_report
