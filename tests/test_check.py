@@ -109,12 +109,23 @@ def test_completion_time_at_the_horizon_passes_and_past_it_does_not(sweep_copy):
   for time, ok in ((horizon, True), (horizon + config.params.t_control, False)):
     rewrite(sweep_copy, lambda f: f.assign(
         success=f["success"].where(f.index != 0, True),
-        completion_time_s=f["completion_time_s"].where(f.index != 0, time).astype("float32")),
+        completion_time_s=f["completion_time_s"].where(f.index != 0, time).astype("float32"),
+        prey_found=f["prey_found"].where(f.index != 0, 1).astype("int32"),
+        prey_wait_s=f["prey_wait_s"].where(f.index != 0, time).astype("float32")),
         table)
     write_csv(summarize(read_trials(sweep_copy)), summary, read_csv_metadata(summary))
     problems = check_sweep(sweep_copy).problems
     assert ok == (not problems), problems
     assert ok or any("completion_time_s outside" in p for p in problems)
+
+
+def test_prey_measures_that_contradict_the_success_are_caught(sweep_copy):
+  table = "goal_search-moving-d180.parquet"
+  rewrite(sweep_copy, lambda f: f.assign(prey_found=f["prey_found"].where(
+      f.index != 0, f["prey_found"] + 1).astype("int32")), table)
+  problems = check_sweep(sweep_copy).problems
+  assert any("a fixed prey found other than once on success" in p for p in problems), problems
+  assert any("prey_wait_s is not empty exactly where" in p for p in problems), problems
 
 
 def test_summary_that_does_not_match(sweep_copy):

@@ -1,5 +1,5 @@
-"""The design records: the thesis's two experiments by default, and the group-size experiment
-beyond it (chain formation and goal search at every group size, one record)."""
+"""The design records: the thesis's two experiments by default, and the experiments beyond it
+(group size, robot failures, obstacles), one record each."""
 
 import pytest
 
@@ -41,8 +41,25 @@ def test_the_robot_failures_experiment_runs_both_tasks_at_every_rate():
       SweepConfig(experiments=("robot_failures",), failure_rates=bad)
 
 
+def test_the_obstacles_experiment_runs_goal_search_at_every_count():
+  config = SweepConfig(experiments=("obstacles",), strategies=("moving", "static"),
+                       obstacle_counts=(0, 20), prey_distances_cm=(180, 270))
+  specs = config.setups()
+  ids = [s.setup_id for s in specs]
+  assert ids[:2] == ["obstacles-moving-d180-o0", "obstacles-moving-d270-o0"]
+  assert len(ids) == len(set(ids)) == 2 * 2 * 2 and "obstacles-static-d270-o20" in ids
+  assert all(s.has_prey and s.setup().n_obstacles == s.n_obstacles for s in specs)
+  assert {s.n_obstacles for s in specs} == {0, 20}
+  for bad, message in (((0, -3), "obstacle counts must be integers >= 0"),
+                       ((10, 10), "obstacle counts must not repeat"),
+                       ((0, 500), "cover")):
+    with pytest.raises(ValueError, match=message):
+      SweepConfig(experiments=("obstacles",), obstacle_counts=bad)
+
+
 @pytest.mark.parametrize("axis, values", [("n_robots", (5, 20, 80)),
-                                          ("failure_rate", (0.0, 1e-4, 1e-3))])
+                                          ("failure_rate", (0.0, 1e-4, 1e-3)),
+                                          ("n_obstacles", (0, 10, 40))])
 def test_the_axis_figures_draw_both_tasks_against_their_axis(axis, values):
   import matplotlib
   matplotlib.use("Agg")

@@ -1,5 +1,6 @@
-"""Figures against a setup axis (the group size, the failure rate): chain formation's number of
-chains and reach, and goal search's success, each estimate with its 95% interval."""
+"""Figures against a setup axis (the group size, the failure rate, the obstacle count): chain
+formation's number of chains and reach, and goal search's success, each estimate with its 95%
+interval."""
 
 import dataclasses
 
@@ -30,6 +31,8 @@ AXES = {
     "failure_rate": Axis("failure_rate", "robot failures per robot and second", "symlog",
                          "robot failures: chain formation and goal search against the failure "
                          "rate"),
+    "n_obstacles": Axis("n_obstacles", "obstacles", "linear",
+                        "obstacles: goal search against the number of obstacles"),
 }
 
 

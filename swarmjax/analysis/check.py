@@ -122,7 +122,7 @@ def _check_table(frame: pd.DataFrame, spec, config: SweepConfig, expected: pd.Da
     problems.append(f"{extra} trial(s) are not in the config")
   constant = {"setup_id": spec.setup_id, "experiment": spec.experiment,
               "strategy": spec.strategy, "n_robots": spec.n_robots,
-              "failure_rate": spec.failure_rate}
+              "failure_rate": spec.failure_rate, "n_obstacles": spec.n_obstacles}
   for column, value in constant.items():
     if not (frame[column] == value).all():
       problems.append(f"column {column} is not {value!r} throughout")
@@ -133,12 +133,21 @@ def _check_table(frame: pd.DataFrame, spec, config: SweepConfig, expected: pd.Da
   horizon = config.steps * config.params.t_control * (1 + 1e-6)
   ranges = {"n_chains": (0, spec.n_robots), "chain_length": (0, spec.n_robots),
             "max_distance_m": (0.0, np.inf), "completion_time_s": (0.0, horizon),
+            "prey_found": (0, np.inf),
             "max_penetration_m": (0.0, MAX_OVERLAP_M)}
   for column, (low, high) in ranges.items():
     values = good[column].to_numpy(float)
     bad = int((~np.isfinite(values) | (values < low) | (values > high)).sum())
     if bad:
       problems.append(f"{bad} value(s) of {column} outside [{low}, {high}]")
+  wait = good["prey_wait_s"].to_numpy(float)
+  bad = int(((wait < 0) | (wait > horizon)).sum())
+  if bad:
+    problems.append(f"{bad} value(s) of prey_wait_s outside [0, {horizon}]")
+  if (np.isnan(wait) != (good["prey_found"].to_numpy() == 0)).any():
+    problems.append("prey_wait_s is not empty exactly where no prey was found")
+  if not spec.dynamic_prey and (good["prey_found"] != good["success"].astype(int)).any():
+    problems.append("a fixed prey found other than once on success")
   finals = good[[f"final_{s.name.lower()}" for s in State]].sum(axis=1)
   if not (finals == spec.n_robots).all():
     problems.append("final state counts do not add up to the robot count")
@@ -165,6 +174,7 @@ def _check_summary(out_dir: str, stored: dict, frames: list):
   keys = ["setup_id", "p_expl_chain", "p_chain_expl"]
   written = written.sort_values(keys).reset_index(drop=True)
   computed = computed.sort_values(keys).reset_index(drop=True)
+  computed = computed.drop(columns=[c for c in schema.SUMMARY_ADDED if c not in written.columns])
   if set(written.columns) == set(computed.columns):
     written = written[list(computed.columns)]
   if len(written) != len(computed) or list(written.columns) != list(computed.columns):

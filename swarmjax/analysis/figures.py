@@ -358,5 +358,8 @@ def survival_figure(sub: pd.DataFrame, path):
 def _shared_scale(trials: pd.DataFrame, metric: str) -> tuple:
   """(largest cell mean, largest cell sd) of ``metric`` over every setup of ``trials``."""
   means, sds = zip(*(grid_stats(t, metric)[2:] for _, t in trials.groupby("setup_id")))
-  top = lambda arrays: float(np.nanmax([np.nanmax(a) for a in arrays]))  # noqa: E731
+  def top(arrays):  # NaN where a cell holds no value (a time where nothing was found)
+    values = np.concatenate([np.ravel(a) for a in arrays])
+    values = values[np.isfinite(values)]
+    return float(values.max()) if values.size else np.nan
   return top(means), top(sds)

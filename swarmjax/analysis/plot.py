@@ -1,14 +1,16 @@
-"""Top-down pictures of a trial: nest, prey, robots coloured by LED state, trajectories."""
+"""Top-down pictures of a trial: nest, prey, obstacles, walls, robots coloured by LED state,
+trajectories."""
 
 import jax
 import numpy as np
 
-from swarmjax.sim import world
+from swarmjax.sim import arena, world
 from swarmjax.sim.codes import CHAIN_COLOURS, Colour, State
 from swarmjax.sim.controller import led_colour, lit
 from swarmjax.sim.params import Params
+from swarmjax.sim.physics import Physics
 from swarmjax.sim.setup import Setup
-from swarmjax.sim.trial import Trace
+from swarmjax.sim.trial import Trace, World, obstacle_field
 
 LED_COLOURS = {Colour.EXPLORER: "white", Colour.BLUE: "tab:blue", Colour.GREEN: "tab:green",
                Colour.RED: "tab:red"}
@@ -20,12 +22,13 @@ def led_colours(trace: Trace, step: int) -> np.ndarray:
 
 
 def snapshots(trace: Trace, setup: Setup, params: Params, steps, path, title: str = "",
-              trail: int = 300):
+              trail: int = 300, seed: int = 0):
   """Saves a row of panels, one per control step in ``steps``, to ``path`` (PNG).
 
-  ``trace`` is one trial's (no batch axis). Each panel shows the last ``trail`` steps of every
-  robot's path, the camera range of lit chain-members (dotted) and, in black outline, robots
-  whose LEDs are off.
+  ``trace`` is one trial's (no batch axis), of ``seed`` (whose draw places the obstacles).
+  Each panel shows the last ``trail`` steps of every robot's path, the camera range of lit
+  chain-members (dotted), in black outline robots whose LEDs are off, the obstacles in grey and
+  the arena's walls.
   """
   import matplotlib
   matplotlib.use("Agg")
@@ -39,12 +42,29 @@ def snapshots(trace: Trace, setup: Setup, params: Params, steps, path, title: st
   prey = world.prey_position(setup, params)
   lo = min(xy[..., 0].min(), xy[..., 1].min(), -1.0) - 0.2
   hi = max(xy[..., 0].max(), xy[..., 1].max(), 1.0) + 0.2
-  if setup.has_prey:
-    hi = max(hi, prey[0] + params.r_prey + 0.1)
+  if setup.has_prey:  # room for the prey wherever it stands (it comes and goes where dynamic)
+    reach = np.hypot(*prey) + params.r_prey + 0.1
+    hi = max(hi, reach)
+    lo = min(lo, -reach) if setup.dynamic_prey else lo
+  obstacles = np.asarray(obstacle_field(seed, World(setup, params, Physics()))[0])
+  walls = arena.walls(params)
+  corners = None
+  if len(walls):
+    lo, hi = min(lo, -params.arena_size - 0.1), max(hi, params.arena_size + 0.1)
+    # a corner where each two neighbouring walls meet (each wall's line: n . x = offset)
+    turn = np.roll(walls, -1, axis=0)
+    det = walls[:, 0] * turn[:, 1] - walls[:, 1] * turn[:, 0]
+    corners = np.stack([(walls[:, 2] * turn[:, 1] - turn[:, 2] * walls[:, 1]) / det,
+                        (walls[:, 0] * turn[:, 2] - turn[:, 0] * walls[:, 2]) / det], -1)
+    corners = np.concatenate([corners, corners[:1]])
   for ax, step in zip(axes[0], steps):
     ax.add_patch(Circle((0, 0), params.r_nest, color="gold", zorder=2))
-    if setup.has_prey:
-      ax.add_patch(Circle(tuple(prey), params.r_prey, color="magenta", zorder=2))
+    for centre in obstacles:
+      ax.add_patch(Circle(tuple(centre), params.r_obstacle, color="0.45", zorder=2))
+    if corners is not None:
+      ax.plot(corners[:, 0], corners[:, 1], color="black", lw=1.5, zorder=2)
+    if setup.has_prey and np.isfinite(trace.prey[step]).all():
+      ax.add_patch(Circle(tuple(trace.prey[step]), params.r_prey, color="magenta", zorder=2))
     colours = led_colours(trace, step)
     start = max(0, step - trail)
     for i in range(xy.shape[1]):
@@ -73,6 +93,9 @@ def snapshots(trace: Trace, setup: Setup, params: Params, steps, path, title: st
   legend += [Line2D([], [], marker="o", ls="", ms=6, mfc=LED_COLOURS[c], mec="black",
                     label=f"lit member, {c.name.lower()}") for c in CHAIN_COLOURS]
   legend.append(Line2D([], [], ls=":", color="0.4", label="camera range of a lit member"))
+  if len(obstacles):
+    legend.append(Line2D([], [], marker="o", ls="", ms=9, mfc="0.45", mec="0.45",
+                         label="obstacle"))
   if setup.has_prey:
     legend.insert(1, Line2D([], [], marker="o", ls="", ms=9, mfc="magenta", mec="magenta",
                             label="prey"))

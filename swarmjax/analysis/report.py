@@ -125,6 +125,8 @@ FIGURES = {
                     "against the number of robots")],
     "failures": [(functools.partial(against_figure, axis="failure_rate"), "failures",
                   "against the failure rate")],
+    "obstacles": [(functools.partial(against_figure, axis="n_obstacles"), "obstacles",
+                   "against the number of obstacles")],
 }
 
 

@@ -66,6 +66,13 @@ def build_parser() -> argparse.ArgumentParser:
                      f"(default: {','.join(f'{r:g}' for r in full.failure_rates)}): chain "
                      f"formation and goal search of {full.goal_robots} robots at each; a failed "
                      "robot stands still with its LEDs off for the rest of the trial")
+  sweep.add_argument("--obstacle-counts", type=parse_list(int, "--obstacle-counts"),
+                     help="the obstacles experiment's counts (default: "
+                     f"{','.join(map(str, full.obstacle_counts))}): goal search of "
+                     f"{full.goal_robots} robots among that many static obstacles, drawn per seed "
+                     "between the start disc and Params.obstacle_field (--param r_obstacle=, "
+                     "obstacle_field=, obstacle_gap=; walls: --param arena=square|circle, "
+                     "arena_size=)")
   sweep.add_argument("--prey-distance", type=parse_list(float, "--prey-distance"),
                      help="goal-search prey distances, cm from the nest's edge to the prey's "
                      f"edge (default: {','.join(map(str, full.prey_distances_cm))}: the thesis's "
@@ -223,6 +230,13 @@ def build_parser() -> argparse.ArgumentParser:
   snap.add_argument("--seed", type=int, default=0, help="seed of the placement and every draw")
   snap.add_argument("--p-expl-chain", type=float, default=0.01, help="P expl->chain")
   snap.add_argument("--p-chain-expl", type=float, default=0.001, help="P chain->expl")
+  snap.add_argument("--obstacles", type=int, default=0,
+                    help="static obstacles drawn from the seed (swarmjax.sim.arena)")
+  snap.add_argument("--dynamic-prey", action="store_true",
+                    help="prey that comes and goes at --prey-distance (swarmjax.sim.prey)")
+  snap.add_argument("--param", action="append", metavar="NAME=VALUE",
+                    help="override a model parameter (repeatable; as sweep's: arena=square, "
+                    "arena_size=3, r_obstacle=0.2, ...)")
   snap.add_argument("--panels", type=int, default=5, help="snapshots, evenly spaced in time")
   snap.add_argument("--overwrite", action="store_true",
                     help="replace a picture committed to git")
@@ -242,6 +256,7 @@ def sweep_config(args):
   for option, field in (("experiment", "experiments"), ("strategy", "strategies"),
                         ("robots", "robots"), ("group_sizes", "group_sizes"),
                         ("failure_rates", "failure_rates"),
+                        ("obstacle_counts", "obstacle_counts"),
                         ("prey_distance", "prey_distances_cm"),
                         ("seeds", "seeds"), ("steps", "steps"), ("grid", "grid")):
     if getattr(args, option) is not None:

@@ -112,7 +112,8 @@ def replay(args) -> int:
     import numpy as np
     steps = np.linspace(0, config.steps - 1, 5).round().astype(int)
     title = f"{args.setup}, P e->c {args.cell[0]:g}, P c->e {args.cell[1]:g}, seed {args.seed}"
-    plot.snapshots(trace, spec.setup(), config.params, steps, args.snapshot, title)
+    plot.snapshots(trace, spec.setup(), config.params, steps, args.snapshot, title,
+                   seed=args.seed)
     plot.timeline(trace, config.params, args.snapshot[:-len(".png")] + "-timeline.png", title)
     print(f"drawn to {args.snapshot} (the trace of a batch of one)")
   return 0 if not differ else 1
@@ -127,8 +128,10 @@ def snapshot(args):
   if args.prey_distance is not None and not args.prey_distance > 0:
     raise ValueError(f"--prey-distance {args.prey_distance:g} cm: the prey must lie outside the "
                      "nest (nest edge to prey edge > 0 cm)")
+  from swarmjax.cli.values import parse_overrides
   prey = None if args.prey_distance is None else args.prey_distance / 100
-  setup = sj.Setup(args.robots, args.strategy, prey)
+  setup = sj.Setup(args.robots, args.strategy, prey, args.obstacles, args.dynamic_prey)
+  params = sj.Params(**parse_overrides(args.param, sj.Params, "param"))
   if args.panels < 1:
     raise ValueError("--panels must be >= 1")
   if not args.out.lower().endswith(".png"):
@@ -136,15 +139,15 @@ def snapshot(args):
   require_writable_folder(os.path.dirname(os.path.abspath(args.out)), "--out's folder")
   refuse_committed([args.out, args.out[:-len(".png")] + "-timeline.png"], args.overwrite)
   outcome, trace = sj.run_batch(setup, [args.seed], args.p_expl_chain, args.p_chain_expl,
-                                args.steps, record=True)
+                                args.steps, params=params, record=True)
   one = jax.tree_util.tree_map(lambda x: x[0], trace)
   steps = np.linspace(0, args.steps - 1, args.panels).round().astype(int)
   os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
   title = (f"{args.strategy}, {args.robots} robots, seed {args.seed}, P expl->chain "
            f"{args.p_expl_chain}, P chain->expl {args.p_chain_expl}")
-  plot.snapshots(one, setup, sj.Params(), steps, args.out, title)
+  plot.snapshots(one, setup, params, steps, args.out, title, seed=args.seed)
   timeline = args.out[:-len(".png")] + "-timeline.png"
-  plot.timeline(one, sj.Params(), timeline, title)
+  plot.timeline(one, params, timeline, title)
   print(f"{args.out} and {timeline}: chains {int(outcome.n_chains[0])}, "
         f"longest {int(outcome.chain_length[0])} "
         f"members, max distance {float(outcome.max_distance[0]):.2f} m")

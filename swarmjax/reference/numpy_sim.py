@@ -18,6 +18,7 @@ from typing import Optional
 
 import numpy as np
 
+from swarmjax.checks import require
 from swarmjax.sim.codes import Colour, State
 from swarmjax.sim.model import STRATEGY_TERMS, Model
 from swarmjax.sim.params import Params
@@ -82,6 +83,8 @@ class ReferenceTrial:
   def __init__(self, setup: Setup, params: Params, physics: Physics, pose, seed: int = 0,
                p_expl_chain: float = 0.01, p_chain_expl: float = 0.001, draws=None,
                model: Model = Model()):
+    require(setup.n_obstacles == 0 and params.arena == "none",
+            "the reference simulates the thesis's empty plane: no obstacles, no arena")
     self.setup, self.p, self.physics = setup, params, reference_physics(physics)
     self.options = model
     self.terms = STRATEGY_TERMS[setup.strategy]

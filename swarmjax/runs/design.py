@@ -59,27 +59,32 @@ class SetupSpec:
   prey_label_cm: Optional[float] = None  # goal search: thesis label or plain cm
   prey_distance_m: Optional[float] = None
   failure_rate: float = 0.0  # robot failures per robot and second
+  n_obstacles: int = 0  # static obstacles each trial draws (swarmjax.sim.arena)
+  dynamic_prey: bool = False  # prey that comes and goes (swarmjax.sim.prey)
 
   @property
   def setup_id(self) -> str:
     return table_name(self.experiment, self.strategy, self.n_robots, self.prey_label_cm,
-                      self.failure_rate)
+                      self.failure_rate, self.n_obstacles)
 
   @property
   def has_prey(self) -> bool:
     return self.prey_label_cm is not None
 
   def setup(self) -> Setup:
-    return Setup(self.n_robots, self.strategy, self.prey_distance_m)
+    return Setup(self.n_robots, self.strategy, self.prey_distance_m, self.n_obstacles,
+                 self.dynamic_prey)
 
 
 def table_name(experiment: str, strategy: str, n_robots: int, prey_label_cm=None,
-               failure_rate: float = 0.0) -> str:
-  """The setup id of a table: ``sim.setup.setup_id``, naming the robot count or the failure rate
-  where they are the experiment's axis (an experiment outside EXPERIMENTS names neither)."""
+               failure_rate: float = 0.0, n_obstacles: int = 0) -> str:
+  """The setup id of a table: ``sim.setup.setup_id``, naming the robot count, the failure rate
+  or the obstacle count where it is the experiment's axis (an experiment outside EXPERIMENTS
+  names none)."""
   axis = EXPERIMENTS[experiment].axis if experiment in EXPERIMENTS else None
   return setup_id(experiment, strategy, n_robots, prey_label_cm, with_robots=axis == "n_robots",
-                  failure_rate=failure_rate if axis == "failure_rate" else None)
+                  failure_rate=failure_rate if axis == "failure_rate" else None,
+                  n_obstacles=n_obstacles if axis == "n_obstacles" else None)
 
 
 def _chain_formation_specs(config, name: str) -> list:
@@ -108,6 +113,21 @@ def _robot_failures_specs(config, name: str) -> list:
                     float(rate))
           for s in config.strategies for rate in config.failure_rates
           for d in (None, *config.prey_distances_cm)]
+
+
+def _obstacles_specs(config, name: str) -> list:
+  """Goal search at every prey distance, the goal-search group, for every obstacle count."""
+  metres = config.params.prey_distance_for_label
+  return [SetupSpec(name, s, int(config.goal_robots), d, metres(d), n_obstacles=int(k))
+          for s in config.strategies for k in config.obstacle_counts
+          for d in config.prey_distances_cm]
+
+
+def _dynamic_prey_specs(config, name: str) -> list:
+  """Goal search with prey that comes and goes at every prey distance, the goal-search group."""
+  metres = config.params.prey_distance_for_label
+  return [SetupSpec(name, s, int(config.goal_robots), d, metres(d), dynamic_prey=True)
+          for s in config.strategies for d in config.prey_distances_cm]
 
 
 # What the experiments beyond the thesis share: chain formation (no prey) and goal search in one
@@ -156,6 +176,28 @@ EXPERIMENTS = {
     "robot_failures": Experiment(
         _robot_failures_specs, axis="failure_rate", axis_title="{:g} failures / robot / s",
         figures=("failures",), **_BOTH_TASKS),
+    # Beyond the thesis: goal search behind static obstacles (drawn per seed between the start
+    # disc and Params.obstacle_field; swarmjax.sim.arena), against the obstacle count.
+    "obstacles": Experiment(
+        _obstacles_specs, has_prey=True, axis="n_obstacles", axis_title="{:.0f} obstacles",
+        measures=(("success", "success rate"), ("completion_time_s", "completion time (s)")),
+        best_by=(("success_rate", False), ("completion_time_s_mean", True)),
+        best_table=(("success (95% interval)",
+                     "{r.success_rate:.2f} ({r.success_low95:.2f}-{r.success_high95:.2f})"),
+                    ("completion time (s)",
+                     "{r.completion_time_s_mean:.0f} +- {r.completion_time_s_sd:.0f}")),
+        figures=("obstacles",), maps=False),
+    # Beyond the thesis: prey that comes and goes (swarmjax.sim.prey): one prey after another at
+    # the prey distance and a drawn bearing, each leaving once held for Params.prey_hold_s or
+    # after Params.prey_timeout_s; the prey found and how long each waited.
+    "dynamic_prey": Experiment(
+        _dynamic_prey_specs, has_prey=True, axis="prey_distance_cm", axis_title="prey {:g} cm",
+        measures=(("prey_found", "prey found"),
+                  ("prey_wait_s", "time from appearance to connection (s)")),
+        best_by=(("prey_found_mean", False), ("success_rate", False)),
+        best_table=(("prey found", "{r.prey_found_mean:.2f} +- {r.prey_found_sd:.2f}"),
+                    ("success (95% interval)",
+                     "{r.success_rate:.2f} ({r.success_low95:.2f}-{r.success_high95:.2f})"))),
 }
 # The experiments of the thesis, the design a sweep runs by default.
 THESIS_EXPERIMENTS = ("chain_formation", "goal_search")
@@ -173,6 +215,9 @@ class SweepConfig:
   # the robot_failures experiment's rates, per robot and second: by the end of 1,000 s about
   # 0, 10%, 26% and 63% of the robots have failed
   failure_rates: tuple = (0.0, 1e-4, 3e-4, 1e-3)
+  # the obstacles experiment's counts: in the default field (3 m) round 10 robots about 0, 0.38,
+  # 0.75 and 1.5 obstacles per square metre
+  obstacle_counts: tuple = (0, 10, 20, 40)
   prey_distances_cm: tuple = GOAL_SEARCH_LABELS_CM
   seeds: tuple = tuple(range(100))
   steps: int = 10_000
@@ -183,7 +228,7 @@ class SweepConfig:
 
   def __post_init__(self):
     for name in ("experiments", "strategies", "robots", "group_sizes", "failure_rates",
-                 "prey_distances_cm", "seeds", "grid"):
+                 "obstacle_counts", "prey_distances_cm", "seeds", "grid"):
       object.__setattr__(self, name, tuple(getattr(self, name)))
     _require(self.experiments, "no experiment selected")
     for e in self.experiments:
@@ -203,12 +248,15 @@ class SweepConfig:
       _require(isinstance(rate, (int, float, np.floating)) and not isinstance(rate, bool)
                and math.isfinite(rate) and rate >= 0,
                f"failure rates must be numbers >= 0 (per robot and second), got {rate!r}")
+    for k in self.obstacle_counts:
+      _require(isinstance(k, (int, np.integer)) and not isinstance(k, bool) and k >= 0,
+               f"obstacle counts must be integers >= 0, got {k!r}")
     _require(self.seeds, "no seeds selected")
     for s in self.seeds:
       _require(isinstance(s, (int, np.integer)) and not isinstance(s, bool) and 0 <= s < 2**31,
                f"seeds must be integers in [0, 2**31), got {s!r}")
     for name in ("experiments", "strategies", "robots", "group_sizes", "failure_rates",
-                 "prey_distances_cm", "seeds"):
+                 "obstacle_counts", "prey_distances_cm", "seeds"):
       values = getattr(self, name)
       repeated = sorted({v for v in values if values.count(v) > 1}, key=str)
       _require(not repeated, f"{name.replace('_cm', '').replace('_', ' ')} must not repeat; "

@@ -37,9 +37,13 @@ SETUP = (
     Column("n_robots", "int64", "", "robots in the trial"),
     Column("prey_distance_cm", "float64", "cm", "the prey's label; empty without a prey"),
     Column("failure_rate", "float64", "1/s", "robot failures per robot and second (0: none)"),
+    Column("n_obstacles", "int64", "", "static obstacles in the trial (0: the empty plane)"),
 )
-# Columns a table written before they existed lacks, and what such a table held.
-ADDED = {"failure_rate": 0.0}
+# Columns a table written before they existed lacks, and what such a table held: setup columns
+# a constant, measures a function of the table (its prey was the thesis's, found on success).
+ADDED = {"failure_rate": 0.0, "n_obstacles": 0}
+DERIVED = {"prey_found": lambda t: t["success"].astype("int32"),
+           "prey_wait_s": lambda t: t["completion_time_s"].where(t["success"].astype(bool))}
 PAIR = (
     Column("p_expl_chain", "float64", "", "P explorer -> chain-member"),
     Column("p_chain_expl", "float64", "", "P chain-member -> explorer"),
@@ -51,6 +55,9 @@ MEASURES = (
     Column("chain_length", "int32", "", "members of the longest connected chain, at the end"),
     Column("success", "bool", "", "a connected member perceived the prey"),
     Column("completion_time_s", "float32", "s", "first time one did; the horizon when never"),
+    Column("prey_found", "int32", "", "prey connected to the nest (a fixed prey: 1 on success)"),
+    Column("prey_wait_s", "float32", "s",
+           "mean time from a found prey's appearance to its connection; empty when none"),
     Column("max_penetration_m", "float32", "m", "deepest overlap of two bodies in the trial"),
     Column("nan", "bool", "", "the physics produced NaN"),
     Column("placement_failed", "bool", "", "no overlap-free start was found"),
@@ -74,7 +81,9 @@ TRIAL = (SETUP + (Column("prey_distance_m", "float64", "m",
 TRIAL_KEYS = ("p_expl_chain", "p_chain_expl", "seed")  # one trial of a setup table
 
 # The summary: one row per (setup, pair); the mean and sd over the seeds of each of these.
-SUMMARY_MEANS = ("n_chains", "max_distance_m", "chain_length", "completion_time_s")
+SUMMARY_MEANS = ("n_chains", "max_distance_m", "chain_length", "completion_time_s", "prey_found")
+# Summary columns a summary written before they existed lacks (``check`` compares without them).
+SUMMARY_ADDED = ("prey_found_mean", "prey_found_sd")
 
 
 def names(columns) -> list:
@@ -99,12 +108,13 @@ def _dtype_is(series: pd.Series, dtype: str) -> bool:
 
 
 def with_added(frame: pd.DataFrame) -> pd.DataFrame:
-  """A table read back from disk with the ``ADDED`` columns it predates filled in, in their
-  places (a table of the thesis's experiments written before robot failures ran without any)."""
-  missing = [c for c in TRIAL if c.name in ADDED and c.name not in frame.columns]
+  """A table read back from disk with the ``ADDED`` and ``DERIVED`` columns it predates filled
+  in, in their places (a table written before robot failures ran without any)."""
+  missing = [c for c in TRIAL if c.name in {**ADDED, **DERIVED} and c.name not in frame.columns]
   if not missing:
     return frame
-  frame = frame.assign(**{c.name: pd.Series(ADDED[c.name], frame.index, c.dtype)
+  frame = frame.assign(**{c.name: (pd.Series(ADDED[c.name], frame.index, c.dtype)
+                                   if c.name in ADDED else DERIVED[c.name](frame).astype(c.dtype))
                           for c in missing})
   order = [c.name for c in TRIAL if c.name in frame.columns]
   return frame[order + [c for c in frame.columns if c not in order]]
@@ -118,12 +128,12 @@ def read_table(path: str) -> pd.DataFrame:
 def problems(frame: pd.DataFrame) -> list:
   """What in a trial table read back from disk departs from the schema (list of strings). The
   diagnostics are all there or all absent: tables written before they existed (results/sweep-v1)
-  lack them; an ``ADDED`` column may be absent (a table older than it)."""
+  lack them; an ``ADDED`` or ``DERIVED`` column may be absent (a table older than it)."""
   found = []
   have = set(frame.columns)
   diagnostics = names(DIAGNOSTICS)
   required = [c for c in TRIAL if (c.name not in diagnostics or have & set(diagnostics))
-              and (c.name not in ADDED or c.name in have)]
+              and (c.name not in {**ADDED, **DERIVED} or c.name in have)]
   missing = [c.name for c in required if c.name not in have]
   known = set(names(TRIAL))
   extra = [name for name in frame.columns if name not in known]

@@ -21,7 +21,7 @@ from swarmjax.sim.model import Model
 from swarmjax.sim.params import Params
 from swarmjax.sim.physics import Physics
 from swarmjax.sim.setup import Setup
-from swarmjax.sim.trial import World, rollout
+from swarmjax.sim.trial import World, obstacle_field, rollout
 from swarmjax.sim.trial import advance as trial_advance
 from swarmjax.sim.trial import begin as trial_begin
 from swarmjax.sim.trial import finish as trial_finish
@@ -74,20 +74,37 @@ def _compiled_scenario(scene: Setup, params: Params, physics: Physics, n_steps: 
   _, mjx_model = world.build_model(scene, params, physics)
   w = World(scene, params, physics)
 
-  def trial(mjx_model, seed, k, pose, ctrl):
-    return rollout(mjx_model, seed, k, w, n_steps, record=True, start=(pose, ctrl))
+  def trial(mjx_model, seed, k, pose, ctrl, obstacles, prey_centre):
+    start = (pose, ctrl) if obstacles is None else (pose, ctrl, obstacles)
+    if prey_centre is not None:
+      start = (*start[:2], start[2] if len(start) > 2 else obstacle_field(seed, w)[0],
+               prey_centre)
+    return rollout(mjx_model, seed, k, w, n_steps, record=True, start=start)
 
   return mjx_model, jax.jit(trial)
 
 
 def run_scenario(setup: Setup, pose, ctrl, n_steps: int, seed: int = 0, p_expl_chain=0.01,
                  p_chain_expl=0.001, params: Params = Params(), physics: Physics = Physics(),
-                 model: Model = Model(), failure_rate=0.0):
-  """One scripted trial from a given pose (n, 3) and controller; returns (Outcome, Trace)."""
+                 model: Model = Model(), failure_rate=0.0, obstacles=None, prey_centre=None):
+  """One scripted trial from a given pose (n, 3) and controller; returns (Outcome, Trace).
+  ``obstacles``: (setup.n_obstacles, 2) centres in place of the seed's draw; ``prey_centre``
+  (2,): where the first prey stands, for a setup whose prey comes and goes."""
+  if prey_centre is not None and not setup.dynamic_prey:
+    raise ValueError("prey_centre places the first of a prey that comes and goes: the setup "
+                     "needs dynamic_prey=True")
   seeds, p_ec, p_ce = validate_batch(setup, params, [seed], p_expl_chain, p_chain_expl, n_steps)
   mjx_model, fn = _compiled_scenario(setup.scene(), params, physics, int(n_steps))
   k = as_jax(one(knobs(setup.strategy, model, p_ec, p_ce, check_failure_rates(failure_rate)), 0))
-  outcome, trace = fn(mjx_model, seeds[0], k, jnp.asarray(pose, jnp.float32), ctrl)
+  if obstacles is not None:
+    obstacles = jnp.asarray(obstacles, jnp.float32).reshape(-1, 2)
+    if obstacles.shape[0] != setup.n_obstacles:
+      raise ValueError(f"{obstacles.shape[0]} obstacle centres for a setup of "
+                       f"{setup.n_obstacles} obstacles")
+  if prey_centre is not None:
+    prey_centre = jnp.asarray(prey_centre, jnp.float32)
+  outcome, trace = fn(mjx_model, seeds[0], k, jnp.asarray(pose, jnp.float32), ctrl, obstacles,
+                      prey_centre)
   return jax.tree_util.tree_map(np.asarray, (outcome, trace))
 
 

@@ -8,7 +8,9 @@ objects twice: the first walk keeps each ray's nearest hit and its object (stric
 lowest index wins a tie, as ``argmin``'s), the second sums each object's rays. An object whose
 rim lies beyond the camera's range (by more than ``CULL_MARGIN_M``) is skipped in both walks: no
 ray can return it, and it cannot occlude an object that a ray returns within range, since every
-hit on it lies farther. The arithmetic of a hit is `perception.cast_rays`' own, in its order.
+hit on it lies farther. A ray's walk starts from its distance to the nearest wall (an arena's;
+infinite without one), so that only a nearer object can claim it. The arithmetic of a hit is
+`perception.cast_rays`' own, in its order.
 
 On a GPU the kernel is lowered by Pallas' Triton backend; elsewhere it runs in Pallas' interpret
 mode (XLA ops, slow: for tests). ``Physics.camera`` chooses it ("fused"); the default "auto"
@@ -23,6 +25,7 @@ import jax.numpy as jnp
 from jax.experimental import pallas as pl
 from jax.experimental.pallas import triton as plt
 
+from swarmjax.sim.arena import wall_distance
 from swarmjax.sim.params import Params
 from swarmjax.sim.perception import Objects, Scene, ray_angles, seen_objects, visible_to
 from swarmjax.sim.physics import FUSED_CAMERA_BACKEND
@@ -43,12 +46,13 @@ def _pow2(n: int) -> int:
 
 
 def _kernel(rays_ref, heading_ref, table_ref, out_ref, *, n_obj: int, n_rays: int,
-            d_camera: float, cull: bool, observer_frame: bool):
-  """One observer. rays_ref (4, R): each ray's angle from the heading, its sine and cosine;
-  heading_ref (1,); table_ref (OBJECT_ROWS, O) -> out_ref (4, O). R and O are powers of two:
-  lanes from ``n_rays`` and objects from ``n_obj`` on are padding. ``observer_frame``: the
-  table's x, y are already turned into the observer's frame, so the rays' directions are the
-  table's and no lane takes a sine or cosine."""
+            d_camera: float, cull: bool, observer_frame: bool, walls: bool):
+  """One observer. rays_ref (4, R): each ray's angle from the heading, its sine and cosine, and
+  (where ``walls``) its distance to the nearest wall, which a hit must beat; heading_ref (1,);
+  table_ref (OBJECT_ROWS, O) -> out_ref (4, O). R and O are powers of two: lanes from ``n_rays``
+  and objects from ``n_obj`` on are padding. ``observer_frame``: the table's x, y are already
+  turned into the observer's frame, so the rays' directions are the table's and no lane takes a
+  sine or cosine."""
   angles = rays_ref[0, :]
   if observer_frame:
     cos, sin = rays_ref[2, :], rays_ref[1, :]
@@ -74,9 +78,9 @@ def _kernel(rays_ref, heading_ref, table_ref, out_ref, *, n_obj: int, n_rays: in
       return jnp.where(closer, dist, best), jnp.where(closer, o, obj)
     return skip_unless(table_ref[KEEP, o] > 0, update, carry)
 
-  best, obj = jax.lax.fori_loop(
-      0, n_obj, first_hit,
-      (jnp.full(angles.shape, jnp.inf, jnp.float32), jnp.zeros(angles.shape, jnp.int32)))
+  start = rays_ref[3, :] if walls else jnp.full(angles.shape, jnp.inf, jnp.float32)
+  best, obj = jax.lax.fori_loop(0, n_obj, first_hit,
+                                (start, jnp.full(angles.shape, -1, jnp.int32)))
   returned = best <= d_camera
   sin_rel, cos_rel = rays_ref[1, :], rays_ref[2, :]
   slots = jnp.arange(out_ref.shape[1])
@@ -132,12 +136,15 @@ def camera(index, pose, scene: Scene, params: Params, cull: bool = True, num_war
   if interpret is None:
     interpret = jax.default_backend() != FUSED_CAMERA_BACKEND
   angles = ray_angles(n_rays).astype(pose.dtype)
-  rays = jnp.pad(jnp.stack([angles, jnp.sin(angles), jnp.cos(angles)]),
-                 ((0, 1), (0, _pow2(n_rays) - n_rays)))
+  walls = scene.walls is not None and scene.walls.shape[0] > 0
+  wall = (wall_distance(pose[:2], pose[2] + angles, scene.walls) if walls
+          else jnp.zeros_like(angles))
+  rays = jnp.pad(jnp.stack([angles, jnp.sin(angles), jnp.cos(angles), wall]),
+                 ((0, 0), (0, _pow2(n_rays) - n_rays)))
   table = object_table(index, pose, scene, params, observer_frame)
   kernel = functools.partial(_kernel, n_obj=n_obj, n_rays=n_rays,
                              d_camera=float(params.d_camera), cull=cull,
-                             observer_frame=observer_frame)
+                             observer_frame=observer_frame, walls=walls)
   out = pl.pallas_call(
       kernel, out_shape=jax.ShapeDtypeStruct((4, table.shape[1]), pose.dtype),
       interpret=interpret,

@@ -74,6 +74,8 @@ class Outcome(NamedTuple):
   chain_length: members of the longest connected chain; max_distance: nest centre to the
   farthest connected member (m), max_distance_any: to the farthest lit member, connected or not;
   completion_time: first time (s) a connected member saw the prey, the horizon when never;
+  prey_found: prey connected to the nest (the thesis's prey: 1 on success; swarmjax.sim.prey);
+  prey_wait: mean time (s) from a found prey's appearance to its connection (NaN: none found);
   max_penetration: deepest overlap of two bodies over the whole trial (m); state_counts
   (N_STATES,): robots per state at the end. Diagnostics over the whole trial: state_time
   (N_STATES,) fraction of robot-time spent in each state; lit_mean, connected_mean: lit and
@@ -87,6 +89,8 @@ class Outcome(NamedTuple):
   chain_length: jax.Array
   success: jax.Array
   completion_time: jax.Array
+  prey_found: jax.Array
+  prey_wait: jax.Array
   max_penetration: jax.Array
   nan: jax.Array
   placement_failed: jax.Array
@@ -102,9 +106,10 @@ class Outcome(NamedTuple):
 
 
 def outcome(end, pose, truth: Objects, n_steps: int, has_prey: bool, nest_centre,
-            placement_failed, t_control: float) -> Outcome:
+            placement_failed, t_control: float, dynamic_prey: bool = False) -> Outcome:
   """A trial's Outcome from the rollout's final carry ``end`` (trial.Carry: the controller and
-  the counters kept over the steps), the final pose (n, 3) and the noise-free perception there."""
+  the counters kept over the steps), the final pose (n, 3) and the noise-free perception there;
+  ``dynamic_prey``: the prey came and went (``end.prey`` counts the prey found)."""
   ctrl = end.ctrl
   depth = chain_depth(ctrl, truth)
   connected = depth > 0
@@ -113,6 +118,15 @@ def outcome(end, pose, truth: Objects, n_steps: int, has_prey: bool, nest_centre
     reached = sees_prey(connected, truth) & (success_step < 0)
     success_step = jnp.where(reached, n_steps, success_step)
   success = success_step >= 0
+  completion_time = jnp.where(success, success_step, n_steps) * t_control
+  if dynamic_prey:
+    prey = end.prey
+    last = sees_prey(connected, truth) & prey.present & ~prey.counted
+    found = prey.found + last
+    waited = (prey.wait + jnp.where(last, n_steps - prey.since, 0)) * t_control
+    prey_wait = jnp.where(found > 0, waited / jnp.maximum(found, 1), jnp.nan)
+  else:  # the thesis's prey: found once, at the completion time
+    found, prey_wait = success.astype(jnp.int32), jnp.where(success, completion_time, jnp.nan)
   robot_steps = n_steps * ctrl.state.shape[0]
   lit_members = lit(ctrl)
   return Outcome(
@@ -120,7 +134,9 @@ def outcome(end, pose, truth: Objects, n_steps: int, has_prey: bool, nest_centre
       max_distance=farthest(connected, pose[:, :2], nest_centre),
       chain_length=depth.max(),
       success=success,
-      completion_time=jnp.where(success, success_step, n_steps) * t_control,
+      completion_time=completion_time,
+      prey_found=found.astype(jnp.int32),
+      prey_wait=prey_wait.astype(completion_time.dtype),
       max_penetration=jnp.maximum(-end.min_gap, 0.0),
       nan=end.nan,
       placement_failed=placement_failed,

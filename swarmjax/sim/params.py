@@ -11,6 +11,9 @@ GOAL_SEARCH_LABELS_CM = (180, 225, 270, 315, 360, 405)
 
 
 PREY_DISTANCE_BETWEEN = ("rims", "centres")
+# The walls round the plane (Params.arena; swarmjax.sim.arena): none, a square, or a circle (a
+# regular polygon of ARENA_CIRCLE_SIDES walls tangent to it), centred on the nest.
+ARENAS = ("none", "square", "circle")
 # How the placement disc's radius follows the group (Params.r_init_rule, placement_radius):
 # "fixed" keeps r_init; "scaled" grows it past the thesis's largest group so that the robots
 # cover the disc as much as the thesis's 10 robots cover its 0.5 m disc.
@@ -72,11 +75,28 @@ class Params:
   # prey lies at d_prey from the nest, which read between centres ("centres") puts it
   # r_nest + r_prey nearer.
   prey_distance_between: str = "rims"
+  # The environment beyond the thesis's empty plane (swarmjax.sim.arena): walls (ARENAS) at
+  # arena_size from the nest's centre (half the side of the square, the circle's radius), and the
+  # static obstacles a setup asks for (Setup.n_obstacles): cylinders of radius r_obstacle drawn
+  # per seed within obstacle_field of the nest's centre, outside the start disc, with at least
+  # obstacle_gap of free space (more than a robot's width) between any two of them, and between
+  # one and the start disc, the prey or a wall.
+  arena: str = "none"
+  arena_size: float = 5.0
+  r_obstacle: float = 0.10
+  obstacle_field: float = 3.0
+  obstacle_gap: float = 0.15
+  # Prey that comes and goes (Setup.dynamic_prey; swarmjax.sim.prey): a prey leaves once
+  # connected members have perceived it for prey_hold_s in all, or prey_timeout_s after it
+  # appeared, and the next one appears.
+  prey_hold_s: float = 30.0
+  prey_timeout_s: float = 300.0
 
   def __post_init__(self):
     positive = ("r_sbot", "body_height", "r_nest", "r_prey", "d_camera", "d_chain", "d_expl",
                 "d_lost", "d_merge", "v_max", "t_control", "proximity_range",
-                "wheel_separation", "robot_mass", "r_init")
+                "wheel_separation", "robot_mass", "r_init", "arena_size", "r_obstacle",
+                "obstacle_field", "obstacle_gap", "prey_hold_s", "prey_timeout_s")
     for name in positive:
       require(getattr(self, name) > 0, f"{name} must be > 0, got {getattr(self, name)}")
     for name in ("g_ad", "g_mp", "g_ac", "g_al", "g_me", "g_mp_last", "camera_distance_noise",
@@ -90,6 +110,8 @@ class Params:
     require(self.prey_distance_between in PREY_DISTANCE_BETWEEN,
             f"prey_distance_between must be one of {', '.join(PREY_DISTANCE_BETWEEN)}, got "
             f"{self.prey_distance_between!r}")
+    require(self.arena in ARENAS,
+            f"arena must be one of {', '.join(ARENAS)}, got {self.arena!r}")
     require(self.r_init_rule in R_INIT_RULES,
             f"r_init_rule must be one of {', '.join(R_INIT_RULES)}, got {self.r_init_rule!r}")
     require(self.r_init > self.r_nest + self.r_sbot,

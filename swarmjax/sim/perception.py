@@ -2,17 +2,21 @@
 
 All functions here look from one robot (the observer) at every object of the scene; the trial
 vmaps them over robots. The scene's objects are indexed ``0..n-1`` for the robots, ``n`` for the
-nest and ``n + 1`` for the prey, so ``n_obj = n + 2`` always (an absent prey is masked out).
+nest, ``n + 1`` for the prey (an absent prey is masked out) and from ``n + 2`` on for the
+obstacles. An obstacle, like a wall, has no colour (``Colour.NONE``): it returns rays and hides
+what lies behind it, but the camera reports only what shows a colour.
 
 Perceived distance is from the observer's centre to the nearest point of the other object's
 perimeter (docs/model.md, section 1), which is what the first hit of a camera ray returns.
 """
 
 import dataclasses
+from typing import Optional
 
 import jax
 import jax.numpy as jnp
 
+from swarmjax.sim.arena import wall_distance
 from swarmjax.sim.codes import N_COLOURS, Colour
 from swarmjax.sim.params import Params
 
@@ -23,13 +27,15 @@ class Scene:
   """Everything a camera can see, for one trial.
 
   centre: (n_obj, 2) object centres; radius: (n_obj,); colour: (n_obj,) int colour codes as
-  shown to others (LED colour for robots); present: (n_obj,) bool (False for an absent prey).
+  shown to others (LED colour for robots, NONE for obstacles); present: (n_obj,) bool (False for
+  an absent prey); walls: (n_walls, 3) the arena's walls (swarmjax.sim.arena), or None.
   """
 
   centre: jax.Array
   radius: jax.Array
   colour: jax.Array
   present: jax.Array
+  walls: Optional[jax.Array] = None
 
 
 @jax.tree_util.register_dataclass
@@ -58,7 +64,7 @@ def cast_rays(origin, heading, angles, scene: Scene, visible):
 
   angles: (n_rays,) relative to ``heading``; visible: (n_obj,) bool mask of hittable objects.
   Returns (dist, obj): (n_rays,) distance to the first perimeter hit (inf on a miss) and the
-  index of the object hit.
+  index of the object hit (-1 where a wall is nearer).
   """
   cos, sin = jnp.cos(heading + angles)[:, None], jnp.sin(heading + angles)[:, None]  # (R, 1)
   rel = scene.centre - origin  # (O, 2)
@@ -70,8 +76,11 @@ def cast_rays(origin, heading, angles, scene: Scene, visible):
   hits = visible[None, :] & (half_chord2 >= 0) & (along > 0)
   dist = jnp.where(hits, jnp.maximum(along - jnp.sqrt(jnp.maximum(half_chord2, 0.0)), 0.0),
                    jnp.inf)
-  obj = jnp.argmin(dist, axis=-1)
-  return jnp.min(dist, axis=-1), obj
+  obj, nearest = jnp.argmin(dist, axis=-1), jnp.min(dist, axis=-1)
+  if scene.walls is None or scene.walls.shape[0] == 0:
+    return nearest, obj
+  wall = wall_distance(origin, heading + angles, scene.walls)
+  return jnp.minimum(nearest, wall), jnp.where(wall <= nearest, -1, obj)  # as the fused kernel
 
 
 def visible_to(index, scene: Scene) -> jax.Array:
@@ -82,7 +91,9 @@ def visible_to(index, scene: Scene) -> jax.Array:
 def seen_objects(seen, nearest, sum_sin, sum_cos, colour) -> Objects:
   """Objects from per-object reductions over the rays that return each object (all (n_obj,)):
   whether any does, the nearest distance they return, the sums of their angles' sines and
-  cosines (whose direction is the bearing) and the object's colour; unseen: inf, 0, NONE."""
+  cosines (whose direction is the bearing) and the object's colour; unseen: inf, 0, NONE. An
+  object without colour (an obstacle) is never seen."""
+  seen = seen & (colour != Colour.NONE)
   return Objects(seen=seen, dist=jnp.where(seen, nearest, jnp.inf),
                  bearing=jnp.where(seen, jnp.arctan2(sum_sin, sum_cos), 0.0),
                  colour=jnp.where(seen, colour, Colour.NONE))

@@ -17,7 +17,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from swarmjax.sim import fused_camera, metrics, world
+from swarmjax.sim import arena, fused_camera, metrics, prey, world
 from swarmjax.sim.behaviours import behaviour, wheel_speeds
 from swarmjax.sim.codes import N_COLOURS, N_STATES, Colour
 from swarmjax.sim.controller import (
@@ -84,7 +84,7 @@ class Trace(NamedTuple):
   pose (T, n, 3); ctrl: the Controller registers, each (T, n); row: table row that fired at the
   step (T, n) (-1 none); wheels (T, n, 2); min_gap (T,) smallest body gap over the step's
   substeps (m, negative = overlap); seen (T, n, n_obj) noise-free visibility; connected (T, n)
-  lit members linked to the nest.
+  lit members linked to the nest; prey (T, 2) the prey's centre (NaN while there is none).
   """
 
   pose: jax.Array
@@ -94,12 +94,15 @@ class Trace(NamedTuple):
   min_gap: jax.Array
   seen: jax.Array
   connected: jax.Array
+  prey: jax.Array
 
 
 class Carry(NamedTuple):
   """What the rollout's scan carries from one control step to the next (one trial).
 
-  data: MJX data; ctrl: Controller (n,); success_step: first step a connected member saw the
+  data: MJX data; ctrl: Controller (n,); obstacles: (n_obstacles, 2) the trial's obstacle
+  centres (swarmjax.sim.arena); prey: the prey's prey.PreyState (fixed unless
+  ``Setup.dynamic_prey``); success_step: first step a connected member saw the
   prey (-1 none); min_gap: smallest body gap so far (m); nan: a NaN appeared; connected (n,):
   connected members at the previous step; tallies of the diagnostics (see metrics.Outcome):
   state_steps (N_STATES,), lit_steps, connected_steps, link_breaks, transitions (len(Cond),).
@@ -107,6 +110,8 @@ class Carry(NamedTuple):
 
   data: object
   ctrl: Controller
+  obstacles: jax.Array
+  prey: prey.PreyState
   success_step: jax.Array
   min_gap: jax.Array
   nan: jax.Array
@@ -151,15 +156,26 @@ def place_robots(key, w: World):
   return jnp.concatenate([centres, heading[:, None]], -1), failed
 
 
-def make_scene(pose, ctrl: Controller, w: World) -> Scene:
-  """The objects the cameras see: robots (LED colours), nest, prey."""
+def make_scene(pose, ctrl: Controller, w: World, obstacles=None, prey_state=None) -> Scene:
+  """The objects the cameras see: robots (LED colours), nest, prey (where ``prey_state``, a
+  prey.PreyState, is given, the prey it holds; else the setup's fixed one), the obstacles
+  (n_obstacles, 2) of the trial (none where None) and the arena's walls."""
   p, n = w.params, w.n_robots
-  centre = jnp.concatenate([pose[:, :2], jnp.asarray(w.static_centres(), pose.dtype)])
-  radius = jnp.concatenate([jnp.full(n, p.r_sbot), jnp.array([p.r_nest, p.r_prey])])
-  colour = jnp.concatenate([led_colour(ctrl), jnp.array([Colour.NEST, Colour.PREY])])
-  present = jnp.concatenate([jnp.ones(n + 1, bool), jnp.array([w.setup.has_prey])])
+  k = 0 if obstacles is None else obstacles.shape[0]
+  statics = jnp.asarray(w.static_centres(), pose.dtype)
+  has_prey = jnp.array([w.setup.has_prey])
+  if prey_state is not None:
+    statics = statics.at[1].set(prey_state.centre.astype(pose.dtype))
+    has_prey = prey_state.present[None]
+  centre = jnp.concatenate([pose[:, :2], statics] + ([obstacles.astype(pose.dtype)] if k else []))
+  radius = jnp.concatenate([jnp.full(n, p.r_sbot), jnp.array([p.r_nest, p.r_prey]),
+                            jnp.full(k, p.r_obstacle)])
+  colour = jnp.concatenate([led_colour(ctrl), jnp.array([Colour.NEST, Colour.PREY]),
+                            jnp.full(k, Colour.NONE)])
+  present = jnp.concatenate([jnp.ones(n + 1, bool), has_prey, jnp.ones(k, bool)])
+  wall = arena.walls(p)
   return Scene(centre=centre, radius=radius.astype(pose.dtype), colour=colour.astype(jnp.int32),
-               present=present)
+               present=present, walls=jnp.asarray(wall, pose.dtype) if wall.shape[0] else None)
 
 
 def observe(pose, scene: Scene, w: World) -> Objects:
@@ -218,10 +234,13 @@ def decision_draws(seed, n_steps: int, n_robots: int):
   return jax.vmap(at)(jnp.arange(n_steps))
 
 
-def initial_carry(mjx_model, pose0, ctrl0) -> Carry:
+def initial_carry(mjx_model, pose0, ctrl0, obstacles=None, prey_state=None) -> Carry:
   n = pose0.shape[0]
   zero = jnp.asarray(0, jnp.int32)
+  obstacles = jnp.zeros((0, 2), pose0.dtype) if obstacles is None else obstacles
+  prey_state = prey.fixed(prey.PARKING, False) if prey_state is None else prey_state
   return Carry(data=world.initial_data(mjx_model, pose0), ctrl=ctrl0,
+               obstacles=obstacles.astype(pose0.dtype), prey=prey_state,
                success_step=jnp.asarray(-1, jnp.int32),
                min_gap=jnp.asarray(jnp.inf, pose0.dtype), nan=jnp.asarray(False),
                connected=jnp.zeros(n, bool), state_steps=jnp.zeros(N_STATES, jnp.int32),
@@ -229,59 +248,99 @@ def initial_carry(mjx_model, pose0, ctrl0) -> Carry:
                transitions=jnp.zeros(len(Cond), jnp.int32))
 
 
-def step(carry: Carry, t, mjx_model, run_key, knobs: Knobs, w: World, record: bool):
-  """One control step of one trial: perceive, transition, behave, actuate, integrate; returns
-  (next carry, Trace of the step or None)."""
+def step(carry: Carry, t, mjx_model, run_key, knobs: Knobs, w: World, record: bool,
+         place_key=None):
+  """One control step of one trial: perceive, transition, behave, actuate, integrate, and where
+  the prey comes and goes (``Setup.dynamic_prey``; ``place_key`` the trial's placement key)
+  its schedule; returns (next carry, Trace of the step or None)."""
   data, ctrl = carry.data, carry.ctrl
   pose = world.pose(data)
-  scene = make_scene(pose, ctrl, w)
+  dynamic = w.setup.dynamic_prey
+  scene = make_scene(pose, ctrl, w, carry.obstacles, carry.prey if dynamic else None)
   truth = observe(pose, scene, w)
   connected = metrics.connected_members(ctrl, truth)
+  prey_state = carry.prey
   if w.setup.has_prey:
-    reached = metrics.sees_prey(connected, truth) & (carry.success_step < 0)
+    sees = metrics.sees_prey(connected, truth)
+    reached = sees & (carry.success_step < 0)
     success_step = jnp.where(reached, t, carry.success_step)
+    if dynamic:
+      prey_state = prey.leave(prey.seen(prey_state, sees, t), t, w.params)
   else:
     success_step = carry.success_step
   new_ctrl, rows, wheels = control(ctrl, pose, truth, scene, jax.random.fold_in(run_key, t),
                                    knobs, t, w)
-  data, gap = world.physics_step(mjx_model, data, wheels, w.params, w.physics)
+  placed = world.with_obstacles(mjx_model, carry.obstacles,
+                                carry.prey.centre if dynamic else None)
+  data, gap = world.physics_step(placed, data, wheels, w.params, w.physics)
+  if dynamic:
+    prey_state = prey.appear(prey_state, prey.key_at(place_key, t), t + 1, prey_radius(w),
+                             world.pose(data)[:, :2], carry.obstacles, w.params)
   nan = carry.nan | jnp.isnan(data.qpos).any() | jnp.isnan(data.qvel).any()
   is_lit = lit(ctrl)
   changed = (new_ctrl.state != ctrl.state) | (new_ctrl.positioned != ctrl.positioned)
   fired_cond = jnp.where(changed & (rows >= 0), jnp.asarray(TABLE_COND)[rows], -1)
   new = Carry(
-      data=data, ctrl=new_ctrl, success_step=success_step,
+      data=data, ctrl=new_ctrl, obstacles=carry.obstacles, prey=prey_state,
+      success_step=success_step,
       min_gap=jnp.minimum(carry.min_gap, gap), nan=nan, connected=connected,
       state_steps=carry.state_steps + (ctrl.state[:, None] == jnp.arange(N_STATES)).sum(0),
       lit_steps=carry.lit_steps + is_lit.sum(),
       connected_steps=carry.connected_steps + connected.sum(),
       link_breaks=carry.link_breaks + (carry.connected & ~connected & is_lit).sum(),
       transitions=carry.transitions + (fired_cond[:, None] == jnp.arange(len(Cond))).sum(0))
+  shown = jnp.where(scene.present[w.n_robots + 1], scene.centre[w.n_robots + 1], jnp.nan)
   trace = Trace(pose=pose, ctrl=ctrl, row=rows, wheels=wheels, min_gap=gap,
-                seen=truth.seen, connected=connected) if record else None
+                seen=truth.seen, connected=connected, prey=shown) if record else None
   return new, trace
+
+
+def prey_radius(w: World) -> float:
+  """The prey's distance from the nest's centre (``Setup.prey_centre``)."""
+  return float(np.hypot(*w.setup.prey_centre(w.params)))
+
+
+def obstacle_field(seed, w: World) -> tuple:
+  """(centres (n_obstacles, 2), failed) of the obstacles a trial of ``seed`` draws
+  (``arena.place_obstacles`` from its placement key)."""
+  return arena.place_obstacles(streams(seed)[0], w.n_robots, w.setup.n_obstacles,
+                               w.static_centres()[1], w.params)
 
 
 def begin(mjx_model, seed, w: World, start: Optional[tuple] = None) -> tuple:
   """(carry before the first step, placement failed) of one trial: the random placement and
-  all-forward-explorer start, or ``start`` = (pose (n, 3), Controller) for scripted scenarios."""
+  all-forward-explorer start, or ``start`` = (pose (n, 3), Controller) for scripted scenarios,
+  and the trial's obstacles (``arena.place_obstacles``) and its first prey where it comes and
+  goes (``prey.appear``); ``start`` may add both, as (n_obstacles, 2) centres and the prey's
+  centre (2,) or None."""
   place_key, _ = streams(seed)
+  if start is None or len(start) < 3:
+    obstacles, obstacles_failed = obstacle_field(seed, w)
+  else:
+    obstacles, obstacles_failed = jnp.asarray(start[2]), jnp.asarray(False)
   if start is None:
     pose0, placement_failed = place_robots(place_key, w)
     ctrl0 = initial_controller(w.n_robots)
   else:
     pose0, ctrl0, placement_failed = jnp.asarray(start[0]), start[1], jnp.asarray(False)
-  return initial_carry(mjx_model, pose0, ctrl0), placement_failed
+  prey_state = prey.fixed(w.static_centres()[1], w.setup.has_prey)
+  if w.setup.dynamic_prey and start is not None and len(start) > 3 and start[3] is not None:
+    prey_state = prey.fixed(start[3], True)
+  elif w.setup.dynamic_prey:
+    prey_state = prey.appear(prey.fixed(prey.PARKING, False), prey.key_at(place_key, -1), 0,
+                             prey_radius(w), pose0[:, :2], obstacles, w.params)
+  return (initial_carry(mjx_model, pose0, ctrl0, obstacles, prey_state),
+          placement_failed | obstacles_failed)
 
 
 def advance(carry: Carry, t0, mjx_model, seed, knobs: Knobs, w: World, n_steps: int,
             record: bool = False) -> tuple:
   """(carry, Trace or None) after control steps t0 .. t0 + n_steps - 1 of one trial: a trial run
   in segments passes the carry from one to the next and gets the steps of one scan."""
-  _, run_key = streams(seed)
+  place_key, run_key = streams(seed)
 
   def scan_step(carry, t):
-    return step(carry, t, mjx_model, run_key, knobs, w, record)
+    return step(carry, t, mjx_model, run_key, knobs, w, record, place_key)
 
   return jax.lax.scan(scan_step, carry, t0 + jnp.arange(n_steps, dtype=jnp.int32))
 
@@ -289,10 +348,12 @@ def advance(carry: Carry, t0, mjx_model, seed, knobs: Knobs, w: World, n_steps: 
 def finish(carry: Carry, placement_failed, w: World, n_steps: int):
   """The metrics.Outcome of a trial of ``n_steps`` steps from its final carry."""
   pose = world.pose(carry.data)
-  truth = observe(pose, make_scene(pose, carry.ctrl, w), w)
+  dynamic = w.setup.dynamic_prey
+  truth = observe(pose, make_scene(pose, carry.ctrl, w, carry.obstacles,
+                                   carry.prey if dynamic else None), w)
   nest_centre = jnp.asarray(world.nest_position(), pose.dtype)
   return metrics.outcome(carry, pose, truth, n_steps, w.setup.has_prey, nest_centre,
-                         placement_failed, w.params.t_control)
+                         placement_failed, w.params.t_control, dynamic)
 
 
 def rollout(mjx_model, seed, knobs: Knobs, w: World, n_steps: int, record: bool = False,

@@ -22,6 +22,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from swarmjax.sim import arena
 from swarmjax.sim.mjx_stages import (
   check_diagonal_mass,
   check_planar_constraint,
@@ -38,6 +39,8 @@ with contextlib.redirect_stdout(io.StringIO()):  # MJX prints when the optional 
   from mujoco import mjx
 
 
+OBSTACLE_PARKING = 1e3  # m: where the scene holds its obstacles until a trial places them
+
 
 def nest_position() -> np.ndarray:
   """The nest sits at the origin."""
@@ -45,17 +48,14 @@ def nest_position() -> np.ndarray:
 
 
 def prey_position(setup: Setup, params: Params) -> np.ndarray:
-  """Centre of the prey on the positive x axis (NaN when the setup has none): its distance from
-  the nest's rim to its own, or between the centres (``Params.prey_distance_between``)."""
-  if not setup.has_prey:
-    return np.full(2, np.nan)
-  if params.prey_distance_between == "centres":
-    return np.array([setup.prey_distance, 0.0])
-  return np.array([params.r_nest + setup.prey_distance + params.r_prey, 0.0])
+  """Centre of the prey (``Setup.prey_centre``; NaN when the setup has none)."""
+  centre = setup.prey_centre(params)
+  return np.full(2, np.nan) if centre is None else np.array(centre)
 
 
 def build_mjcf(setup: Setup, params: Params, physics: Physics) -> str:
-  """MJCF text of the scene: nest, optional prey, ``setup.n_robots`` differential-drive robots."""
+  """MJCF text of the scene: nest, optional prey, the obstacles and walls
+  (swarmjax.sim.arena), ``setup.n_robots`` differential-drive robots."""
   z = params.body_height / 2
   r = params.r_sbot
   m = params.robot_mass
@@ -71,6 +71,12 @@ def build_mjcf(setup: Setup, params: Params, physics: Physics) -> str:
     static.append(f'<geom name="prey" type="sphere" size="{params.r_prey}" pos="{px} {py} {z}"/>')
     static.append(f'<geom name="prey_visual" type="cylinder" size="{params.r_prey} {z}" '
                   f'pos="{px} {py} {z}" contype="0" conaffinity="0" rgba="1 0 1 1"/>')
+  for i in range(setup.n_obstacles):  # parked far apart; a trial moves them (with_obstacles)
+    static.append(f'<geom name="obstacle{i}" type="sphere" size="{params.r_obstacle}" '
+                  f'pos="{OBSTACLE_PARKING + 10 * i} 0 {z}"/>')
+  for j, (nx, ny, offset) in enumerate(arena.walls(params)):  # each plane's normal points in
+    static.append(f'<geom name="wall{j}" type="plane" size="0 0 1" '
+                  f'pos="{offset * nx} {offset * ny} {z}" zaxis="{-nx} {-ny} 0"/>')
   bodies, actuators = [], []
   for i in range(setup.n_robots):
     bodies.append(f"""
@@ -160,13 +166,46 @@ def build_model(setup: Setup, params: Params, physics: Physics):
 
 
 def contact_pairs(mjx_model) -> np.ndarray:
-  """(pairs, 2) geom indices of the candidate contacts: every two collision spheres, less the
-  pairs of static (world) geoms."""
+  """(pairs, 2) geom indices of the candidate contacts: every two collision geoms, less the
+  pairs of static (world) geoms; a wall (plane) comes first in its pairs."""
   geoms = np.nonzero(np.asarray(mjx_model.geom_contype))[0]
   body = np.asarray(mjx_model.geom_bodyid)
-  pairs = np.array([(a, b) for i, a in enumerate(geoms) for b in geoms[i + 1:]
-                    if body[a] or body[b]], np.int32)
+  plane = np.asarray(mjx_model.geom_type) == mujoco.mjtGeom.mjGEOM_PLANE
+  pairs = np.array([(b, a) if plane[b] else (a, b) for i, a in enumerate(geoms)
+                    for b in geoms[i + 1:] if body[a] or body[b]], np.int32)
   return pairs.reshape(-1, 2)
+
+
+def _geom_names(mjx_model) -> list:
+  names = mjx_model.names
+  return [names[adr:names.index(b"\0", adr)] for adr in np.asarray(mjx_model.name_geomadr)]
+
+
+def obstacle_geoms(mjx_model) -> np.ndarray:
+  """Geom indices of the obstacles (``build_mjcf``'s ``obstacle{i}``, in order)."""
+  return np.asarray([i for i, name in enumerate(_geom_names(mjx_model))
+                     if name.startswith(b"obstacle")], np.int32)
+
+
+def geom_named(mjx_model, name: bytes) -> int:
+  """The index of the geom called ``name``."""
+  return _geom_names(mjx_model).index(name)
+
+
+def with_obstacles(mjx_model: PhysicsModel, centres, prey=None) -> PhysicsModel:
+  """``mjx_model`` with its obstacles at ``centres`` (n_obstacles, 2), one trial's field, and
+  where ``prey`` (2,) is given its prey there (the obstacles and the prey are static geoms of the
+  world, so their place is the model's)."""
+  m = mjx_model.model
+  ids = obstacle_geoms(m)
+  pos = m.geom_pos
+  if ids.size:
+    pos = pos.at[ids, :2].set(centres.astype(pos.dtype))
+  if prey is not None:
+    pos = pos.at[geom_named(m, b"prey"), :2].set(prey.astype(pos.dtype))
+  if pos is m.geom_pos:
+    return mjx_model
+  return dataclasses.replace(mjx_model, model=m.replace(geom_pos=pos))
 
 
 def initial_data(mjx_model: PhysicsModel, pose: jax.Array):
@@ -222,10 +261,17 @@ def _min_gap(mjx_model, data, pairs: np.ndarray) -> jax.Array:
 
 
 def pair_gaps(mjx_model, data, pairs: np.ndarray) -> jax.Array:
-  """(pairs,) signed gaps between the two spheres of each of ``pairs`` at the positions the
-  step's collision detection saw (``geom_xpos`` is computed before integrating): what MJX's
-  sphere contacts hold as ``dist``, read the same way under either implementation."""
+  """(pairs,) signed gaps between the two geoms of each of ``pairs`` (spheres, or a wall and a
+  sphere) at the positions the step's collision detection saw (``geom_xpos`` is computed before
+  integrating): what MJX's contacts hold as ``dist``, read the same way under either
+  implementation."""
   xy = data.geom_xpos[:, :2]
   radius = mjx_model.geom_size[:, 0]
   a, b = pairs[:, 0], pairs[:, 1]
-  return jnp.linalg.norm(xy[a] - xy[b], axis=-1) - radius[a] - radius[b]
+  spheres = jnp.linalg.norm(xy[a] - xy[b], axis=-1) - radius[a] - radius[b]
+  plane = np.asarray(mjx_model.geom_type)[a] == mujoco.mjtGeom.mjGEOM_PLANE
+  if not plane.any():
+    return spheres
+  inward = data.geom_xmat[a][:, :2, 2]  # a plane's normal is its z axis
+  walls = jnp.sum((xy[b] - xy[a]) * inward, -1) - radius[b]
+  return jnp.where(plane, walls, spheres)
