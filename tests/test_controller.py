@@ -43,6 +43,19 @@ def test_cond1_needs_the_draw():
   assert step(robot(FE), objects((NEST, Colour.NEST, 0.3, 0.0)), u=0.2, p_ec=0.1).state == FE
 
 
+@pytest.mark.parametrize("explorers, u, joins_crowding", [(0, 0.09, True), (0, 0.11, False),
+                                                           (2, 0.27, True), (2, 0.28, False)])
+def test_cond1_crowding_adaptation_joins_more_readily_among_explorers(explorers, u,
+                                                                      joins_crowding):
+  # One chain-member (the nest) and `explorers` robots with their LEDs off in view, P 0.1:
+  # under "crowding" the probability is 1 - 0.9^(1 + m) (0.1 alone, 0.271 with two).
+  seen = objects((NEST, Colour.NEST, 0.3, 0.0), *[(k, X, 0.2, k) for k in range(explorers)])
+  crowding = step(robot(FE), seen, u=u, p_ec=0.1, join_adaptation="crowding")
+  fixed = step(robot(FE), seen, u=u, p_ec=0.1)
+  assert (crowding.state == CL) == joins_crowding
+  assert (fixed.state == CL) == (u < 0.1)
+
+
 def test_cond1_not_with_two_members():
   seen = objects((NEST, Colour.NEST, 0.3, 0.0), (1, B, 0.3, 2.0))
   assert step(robot(FE), seen, u=0.0).state == FE

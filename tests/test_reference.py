@@ -70,3 +70,19 @@ def test_reference_join_count_beside_the_nest(join_count, joins):
   ref.transition(0, explorer, seen, 0.0)
   assert (explorer.state == State.CHAIN_LAST) == joins
   assert explorer.colour == (Colour.GREEN if joins else Colour.NONE)
+
+
+@pytest.mark.parametrize("adaptation, u, joins", [("fixed", 0.2, False), ("crowding", 0.2, True),
+                                                 ("crowding", 0.3, False)])
+def test_reference_join_adaptation_among_explorers(adaptation, u, joins):
+  # tests/test_controller.py's crowding rule in the reference: the nest and two robots with
+  # their LEDs off in view at P 0.1 give 1 - 0.9^3 = 0.271 under "crowding".
+  from swarmjax.reference.numpy_sim import Perceived, Robot
+  pose = np.array([[0.4, 0.0, 0.0], [0.0, 0.4, 0.0], [-0.4, 0.0, 0.0]])
+  ref = ReferenceTrial(sj.Setup(3, "aligning"), sj.Params(), sj.Physics(), pose,
+                       p_expl_chain=0.1, model=sj.Model(join_adaptation=adaptation))
+  explorer = Robot()
+  seen = [Perceived(1, Colour.EXPLORER, 0.3, 2.0), Perceived(2, Colour.EXPLORER, 0.3, -2.0),
+          Perceived(3, Colour.NEST, 0.3, 0.0)]
+  ref.transition(0, explorer, seen, u)
+  assert (explorer.state == State.CHAIN_LAST) == joins

@@ -175,6 +175,13 @@ class ReferenceTrial:
         return nest
     return [o for o in seen if o.colour == PREVIOUS_ROBOT.get(robot.colour)]
 
+  def join_probability(self, seen) -> float:
+    """Condition 1's probability (Model.join_adaptation)."""
+    if self.options.join_adaptation == "fixed":
+      return self.p_ec
+    explorers = sum(o.colour == Colour.EXPLORER for o in seen)
+    return 1 - (1 - self.p_ec) ** (1 + explorers)
+
   def transition(self, i, robot, seen, u):
     """docs/model.md's table (section 5), first match wins, as plain branches."""
     p = self.p
@@ -189,7 +196,7 @@ class ReferenceTrial:
         robot.saved, robot.state = state, LR
       elif not members:
         robot.saved, robot.state = state, LC
-      elif state == FE and len(counted) == 1 and u < self.p_ec:
+      elif state == FE and len(counted) == 1 and u < self.join_probability(seen):
         robot.state, robot.positioned = CL, False
         robot.colour = NEXT[counted[0].colour]
       elif state == BE and any(o.colour == Colour.NEST for o in seen):

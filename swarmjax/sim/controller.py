@@ -220,11 +220,13 @@ def conditions(ctrl: Controller, objects: Objects, nb: Neighbours, counted, u, k
   may_leave = jnp.stack([prev_seen & nothing_else, nothing_else,
                          ~sees_next & ~sees(Colour.EXPLORER) & ~sees(Colour.PREY)])
   give_up = jnp.stack([(n_members > 1) | ~prev_seen, ~prev_seen])
+  p_join = join_probability(knobs.p_expl_chain, (seen & (colour == Colour.EXPLORER)).sum(),
+                            knobs)
 
   values = {
       Cond.NO_MEMBER_NO_ROBOT: ~any_member & ~any_robot,
       Cond.NO_MEMBER_ROBOT: ~any_member & any_robot,
-      Cond.JOIN: (n_members == 1) & (u < knobs.p_expl_chain),
+      Cond.JOIN: (n_members == 1) & (u < p_join),
       Cond.GIVE_UP: give_up[knobs.code("joiner_give_up")],
       Cond.REACHED: prev_seen & (objects.dist[prev] >= params.d_chain),
       Cond.NEST: sees(Colour.NEST),
@@ -236,6 +238,13 @@ def conditions(ctrl: Controller, objects: Objects, nb: Neighbours, counted, u, k
       Cond.ALONE: ~any_member & ~any_robot & knobs.reads("member_alone", "lost"),
   }
   return jnp.stack([values[c] for c in Cond])
+
+
+def join_probability(p_expl_chain, explorers_seen, knobs: Knobs):
+  """Condition 1's probability (``Model.join_adaptation``): ``p_expl_chain``, or under
+  "crowding" 1 - (1 - p_expl_chain)^(1 + m) for the m robots with their LEDs off perceived."""
+  crowding = 1 - (1 - p_expl_chain) ** (1 + explorers_seen)
+  return jnp.where(knobs.reads("join_adaptation", "crowding"), crowding, p_expl_chain)
 
 
 def transition(ctrl: Controller, objects: Objects, u, knobs: Knobs, step, params: Params):

@@ -71,6 +71,15 @@ MEMBER_ALONE = (
     "lost",  # ...turns its LEDs off and is lost (LOST_ROBOTS), a backward explorer once found
 )
 
+# How a forward explorer's chance to join (condition 1) follows what it perceives (beyond the
+# thesis: its future work asks for robots that adapt their probabilities to the situation)...
+JOIN_ADAPTATION = (
+    "fixed",  # ...not at all: P_expl->chain, the thesis's
+    "crowding",  # ...the robots with their LEDs off it perceives, m of them: it joins with
+    # probability 1 - (1 - P_expl->chain)^(1 + m), as if each of them gave it one more chance,
+    # so explorers crowding round a chain join sooner and a lone one keeps the swept rate
+)
+
 
 @dataclasses.dataclass(frozen=True)
 class Model:
@@ -79,7 +88,7 @@ class Model:
   leave_rule: condition 2, one of LEAVE_RULES; joiner_give_up: one of JOINER_GIVE_UP;
   member_alone: one of MEMBER_ALONE; align_next: one of ALIGN_NEXT; head_align: one of
   HEAD_ALIGN; joiner_motion: one of JOINER_MOTION; merge_distance: one of MERGE_DISTANCE;
-  join_count: one of JOIN_COUNT.
+  join_count: one of JOIN_COUNT; join_adaptation: one of JOIN_ADAPTATION (beyond the thesis).
   """
 
   leave_rule: str = "tail_no_explorer"
@@ -90,6 +99,7 @@ class Model:
   joiner_motion: str = "circling"
   merge_distance: str = "body_gap"
   join_count: str = "with_nest"
+  join_adaptation: str = "fixed"
 
   def __post_init__(self):
     for name, choices in CHOICES.items():
@@ -110,6 +120,6 @@ class Model:
 CHOICES = {"leave_rule": LEAVE_RULES, "joiner_give_up": JOINER_GIVE_UP,
            "member_alone": MEMBER_ALONE, "align_next": ALIGN_NEXT, "head_align": HEAD_ALIGN,
            "joiner_motion": JOINER_MOTION, "merge_distance": MERGE_DISTANCE,
-           "join_count": JOIN_COUNT}
+           "join_count": JOIN_COUNT, "join_adaptation": JOIN_ADAPTATION}
 
 STRATEGIES = tuple(STRATEGY_TERMS)
