@@ -449,3 +449,23 @@ def test_the_mass_matrix_is_read_without_colliding_the_robots_at_rest():
   big = mjcf_model(100)
   mjx_stages.check_diagonal_mass(big)
   np.testing.assert_array_equal(np.diag(mjx_stages.mass_matrix(big))[:3], np.diag(full)[:3])
+
+
+def test_contact_rows_follow_half_the_robots_past_max_contacts():
+  assert [PH.contact_rows(n) for n in (1, 10, 16, 17, 40, 80, 200)] == [8, 8, 8, 9, 20, 40, 100]
+  fixed = Physics(contact_rows_rule="fixed")
+  every = Physics(max_contacts=0, mass_matrix="recomputed", transmission="mjx", constraint="mjx")
+  assert fixed.contact_rows(80) == 8 and every.contact_rows(80) == 0
+  with pytest.raises(ValueError, match="contact_rows_rule must be one of"):
+    Physics(contact_rows_rule="all")
+
+
+def test_a_crowd_of_40_keeps_a_row_per_touch_and_stays_shallower():
+  # 40 robots start crowded round the nest: up to 20 pairs touch at once in the first seconds.
+  # With 8 rows the deepest overlap of these eight trials is 4.9 mm (within a hair of the 5 mm
+  # bound); with the default row per two robots (20) it stays under half the bound.
+  import swarmjax as sj
+  deepest = {rule: sj.run_batch(Setup(40, "moving"), list(range(8)), 0.01, 0.001, 150,
+                                physics=Physics(contact_rows_rule=rule)).max_penetration.max()
+             for rule in ("fixed", "half_the_robots")}
+  assert deepest["half_the_robots"] < MAX_OVERLAP_M / 2 < deepest["fixed"]

@@ -16,7 +16,7 @@ import numpy as np
 import pandas as pd
 
 from swarmjax.checks import check_probabilities, require
-from swarmjax.runs.records import as_recorded, params_from_json
+from swarmjax.runs.records import as_recorded, params_from_json, physics_from_json
 from swarmjax.sim.model import STRATEGIES, Model
 from swarmjax.sim.params import GOAL_SEARCH_LABELS_CM, GRID_PROBABILITIES, Params
 from swarmjax.sim.physics import Physics
@@ -303,13 +303,12 @@ class SweepConfig:
   @classmethod
   def from_json(cls, d: dict) -> "SweepConfig":
     d = dict(d)
-    physics = dict(d.pop("physics"))
-    physics = {k: tuple(v) if isinstance(v, list) else v for k, v in physics.items()}
     # Configs recorded before the model's readings were options used the first grid's; fields
     # a config predates read as the code that wrote it ran (config.as_recorded).
     model = Model(**as_recorded(Model, d.pop("model", dataclasses.asdict(Model.v1()))))
-    physics = Physics(**as_recorded(Physics, physics))
-    robots = (*d.get("robots", cls.robots), d.get("goal_robots", cls.goal_robots))
+    robots = (*d.get("robots", cls.robots), d.get("goal_robots", cls.goal_robots),
+              *(d.get("group_sizes", ()) if "group_size" in d.get("experiments", ()) else ()))
+    physics = physics_from_json(d.pop("physics"), robots)
     params = params_from_json(d.pop("params"), robots)
     return cls(params=params, physics=physics, model=model,
                **{k: tuple(v) if isinstance(v, list) else v for k, v in d.items()})

@@ -14,7 +14,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from swarmjax.sim.physics import Physics
+from swarmjax.sim.physics import MAX_DIAGONAL_ROWS, Physics
 
 with contextlib.redirect_stdout(io.StringIO()):  # MJX prints when the optional Warp is absent
   import mujoco
@@ -171,7 +171,9 @@ def _cholesky_solve(s, b):
   """``s^-1 b`` for a small symmetric positive definite ``s`` (n, n) and ``b`` (n,), written
   entry by entry (Cholesky factor, then the two substitutions): no reduction and no library
   call, so under ``vmap`` XLA can fuse the whole solve into elementwise kernels over the batch.
-  The graph grows as n^3 / 6 (``Physics`` bounds n through ``max_contacts``)."""
+  The graph grows as n^3 / 6: beyond ``MAX_DIAGONAL_ROWS`` it is a library factorisation."""
+  if s.shape[-1] > MAX_DIAGONAL_ROWS:
+    return jax.scipy.linalg.cho_solve(jax.scipy.linalg.cho_factor(s, lower=True), b)
   n = s.shape[-1]
   low = {}
   for j in range(n):

@@ -18,9 +18,12 @@ CAMERA_THREADS = (32, 64, 128, 256)
 # The JAX backend where the fused camera compiles (through Pallas' Triton lowering); on any other
 # it runs interpreted. "auto" picks it there (Physics.resolved_camera).
 FUSED_CAMERA_BACKEND = "gpu"
-# Physics fields whose behaviour, before the field existed, was not its default of now: a
-# Contact rows the diagonal step's unrolled solve takes at most (its graph grows as rows^3 / 6).
+# Contact rows the diagonal step's unrolled solve takes at most (its graph grows as rows^3 / 6);
+# beyond them (Physics.contact_rows) it solves with a library Cholesky factorisation.
 MAX_DIAGONAL_ROWS = 16
+# How the contact rows follow the group (Physics.contact_rows_rule, contact_rows): "fixed" keeps
+# max_contacts at every size; "half_the_robots" gives at least one row per two robots.
+CONTACT_ROWS_RULES = ("fixed", "half_the_robots")
 
 
 # SPEC section 3: bodies never interpenetrate more than this (m). The physics settings are
@@ -76,6 +79,14 @@ class Physics:
   # catches. The default 8 is 8 times the most touches counted; it passes the equivalence rule
   # and reproduces the smoke tables of k = 0 to the bit.
   max_contacts: int = 8
+  # How the rows follow the group size (CONTACT_ROWS_RULES, contact_rows): "half_the_robots", the
+  # default, takes the larger of max_contacts and half the robots (rounded up), so up to 16
+  # robots it is max_contacts and a crowd where each robot touches one other keeps a row per
+  # contact. 40 robots on 2 CPU cores touch up to 20 pairs at once where they start, and with 8
+  # rows the deepest overlap is then 4.9 mm (8 trials), 2.5 mm with 16; two rings of 9 robots
+  # driven into the nest overlap 20.0 mm with 8 rows, 5.7 with 16 and 0.9 with 24
+  # (tests/test_world.py). "fixed": max_contacts at every size.
+  contact_rows_rule: str = "half_the_robots"
   # MJX implementation: "jax" (MJX-JAX) or "warp" (MuJoCo Warp behind MJX's API; needs the
   # warp-lang package and, on the GPU, CUDA). Under "warp" every trial gets ``max_contacts``
   # constraint rows (the candidate count where 0) and the trials of one call share a pool of
@@ -137,6 +148,9 @@ class Physics:
     require(self.constraint in CONSTRAINTS,
             f"constraint must be one of {CONSTRAINTS}, got {self.constraint!r}")
     require(self.camera in CAMERAS, f"camera must be one of {CAMERAS}, got {self.camera!r}")
+    require(self.contact_rows_rule in CONTACT_ROWS_RULES,
+            f"contact_rows_rule must be one of {CONTACT_ROWS_RULES}, got "
+            f"{self.contact_rows_rule!r}")
     require(self.camera_threads in CAMERA_THREADS,
             f"camera_threads must be one of {CAMERA_THREADS}, got {self.camera_threads!r}")
     require(self.constraint == "mjx" or self.mass_matrix != "recomputed",
@@ -181,6 +195,13 @@ class Physics:
     """The physics the calibrated model's full grid (results/sweep) was made with: 5 substeps
     of 20 ms, a 2 mm contact margin, MJX's contact rows and XLA's camera."""
     return cls(substeps=5, timestep=0.02, contact_margin=0.002, constraint="mjx", camera="xla")
+
+  def contact_rows(self, n_robots: int) -> int:
+    """Contact rows a substep of ``n_robots`` robots keeps (0: every candidate pair): see
+    ``contact_rows_rule``."""
+    if self.max_contacts == 0 or self.contact_rows_rule == "fixed":
+      return self.max_contacts
+    return max(self.max_contacts, math.ceil(n_robots / 2))
 
   def resolved_camera(self, backend: str) -> str:
     """The camera that runs on ``backend`` (jax.default_backend()): "auto" is "fused" where

@@ -96,8 +96,9 @@ def build_mjcf(setup: Setup, params: Params, physics: Physics) -> str:
       forcerange="{-physics.force_lateral} {physics.force_lateral}"/>
     <velocity site="drive{i}" gear="0 0 0 0 0 1" kv="{physics.kv_yaw}" forcelimited="true"
       forcerange="{-physics.torque_yaw} {physics.torque_yaw}"/>""")
-  custom = ("" if not physics.max_contacts else
-            f'<custom><numeric name="max_contact_points" data="{physics.max_contacts}"/></custom>')
+  rows = physics.contact_rows(setup.n_robots)
+  custom = ("" if not rows else
+            f'<custom><numeric name="max_contact_points" data="{rows}"/></custom>')
   return f"""<mujoco model="swarmjax-{setup.n_robots}">
   {custom}
   <option timestep="{physics.timestep}" gravity="0 0 0" integrator="{physics.integrator}"
@@ -134,7 +135,7 @@ class PhysicsModel:
 
 def build_model(setup: Setup, params: Params, physics: Physics):
   """The MuJoCo model of a setup and its ``PhysicsModel``. Under ``physics.impl == "warp"`` a trial
-  has ``physics.max_contacts`` constraint rows (every candidate pair where 0; condim 1 gives one
+  has ``physics.contact_rows`` constraint rows (every candidate pair where 0; condim 1 gives one
   row a contact), and all the trials of one call share a pool of ``physics.warp_contact_pool``
   contacts (MuJoCo Warp sizes it once, for every world of a batch)."""
   physics.check(params)
@@ -146,7 +147,7 @@ def build_model(setup: Setup, params: Params, physics: Physics):
   if physics.impl == "warp":  # MuJoCo Warp prints when the single Newton iteration is used up
     mjx_model = mjx_model.replace(opt=mjx_model.opt.replace(
         _impl=mjx_model.opt._impl.replace(warn_overflow=0)))
-    rows = physics.max_contacts or len(contact_pairs(mjx_model))
+    rows = physics.contact_rows(setup.n_robots) or len(contact_pairs(mjx_model))
     sizes = dict(naconmax=physics.warp_contact_pool, njmax=rows)
   rest = mjx.make_data(model, device=device, impl=physics.impl, **sizes)
   if physics.mass_matrix != "recomputed" and not dense_layout(model):
