@@ -1,5 +1,3 @@
-import sys
+from swarmjax.cli import run
 
-from swarmjax.cli import main
-
-sys.exit(main())
+run()

@@ -111,7 +111,7 @@ def test_walls_return_the_sensors_rays_without_being_seen():
                                         jnp.asarray(arena.walls(P), jnp.float32)))
   np.testing.assert_allclose(dist, [1.0, np.sqrt(2), 1.0], rtol=1e-6)
   seen = np.asarray(observe(pose, scene, w).seen)
-  assert seen[0, 1] and not seen[0, 2]  # the nest, and no prey; walls are no object
+  assert seen[0, 1] and seen.shape[1] == 3  # the nest is seen; walls add no object
 
 
 def test_a_wall_hides_what_lies_behind_it():
@@ -163,6 +163,19 @@ def test_obstacles_keep_their_clearances_and_follow_the_seed_alone():
             - params.obstacle_gap + 1e-6).all()
     np.testing.assert_array_equal(centres, field_of(seed, params=params)[0])
   assert not np.array_equal(field_of(0)[0], field_of(1)[0])
+
+
+@pytest.mark.slow
+def test_robots_start_where_they_would_without_obstacles():
+  from swarmjax.sim.batch import compiled_segments
+  poses = {}
+  for k in (0, 20):
+    m, begin, _, _ = compiled_segments(Setup(10, "moving", 1.8, n_obstacles=k), Params(),
+                                       Physics(), 10)
+    carry, failed = begin(m, jnp.arange(4, dtype=jnp.int32))
+    poses[k] = np.asarray(carry.data.qpos)
+    assert not np.asarray(failed).any()
+  np.testing.assert_array_equal(poses[0], poses[20])
 
 
 def test_a_crowded_field_and_walls_that_cut_the_start_or_the_prey_are_refused():

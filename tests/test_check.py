@@ -121,8 +121,11 @@ def test_completion_time_at_the_horizon_passes_and_past_it_does_not(sweep_copy):
 
 def test_prey_measures_that_contradict_the_success_are_caught(sweep_copy):
   table = "goal_search-moving-d180.parquet"
-  rewrite(sweep_copy, lambda f: f.assign(prey_found=f["prey_found"].where(
-      f.index != 0, f["prey_found"] + 1).astype("int32")), table)
+  def one_more_found(f):  # on a trial without success: no wait recorded, not found at all
+    row = f.index[~f["success"].astype(bool)][0]
+    return f.assign(prey_found=f["prey_found"].where(f.index != row, 1).astype("int32"))
+
+  rewrite(sweep_copy, one_more_found, table)
   problems = check_sweep(sweep_copy).problems
   assert any("a fixed prey found other than once on success" in p for p in problems), problems
   assert any("prey_wait_s is not empty exactly where" in p for p in problems), problems

@@ -182,6 +182,8 @@ def test_fused_camera_lowers_through_triton_for_the_gpu():
   # must have a Triton rule, else the GPU would refuse it at its first call.
   text = fused_camera.gpu_lowering_text(4, P)
   assert text.count("__gpu$xla.gpu.triton") == 1
+  walled = fused_camera.gpu_lowering_text(4, P, n_walls=4)  # the walls' distances start the walk
+  assert walled.count("__gpu$xla.gpu.triton") == 1 and walled != text
 
 
 def test_physics_camera_threads_reach_the_fused_kernel():

@@ -469,3 +469,18 @@ def test_a_crowd_of_40_keeps_a_row_per_touch_and_stays_shallower():
                                 physics=Physics(contact_rows_rule=rule)).max_penetration.max()
              for rule in ("fixed", "half_the_robots")}
   assert deepest["half_the_robots"] < MAX_OVERLAP_M / 2 < deepest["fixed"]
+
+
+def test_two_rings_driven_into_the_nest_need_a_row_per_touch():
+  # Nine robots round the nest and nine behind them drive at it at full speed: some 27 pairs
+  # touch at once. Too few rows let bodies into each other (the rows keep only the deepest).
+  pose = []
+  for ring, radius in enumerate((P.r_nest + P.r_sbot + 0.03, P.r_nest + 3 * P.r_sbot + 0.05)):
+    for i in range(9):
+      a = 2 * np.pi * (i + 0.5 * ring) / 9
+      pose.append([radius * np.cos(a), radius * np.sin(a), a + np.pi])
+  deepest = [-drive(pose, np.ones((18, 2)), 40, physics)[1].min() for physics in (
+      Physics(contact_rows_rule="fixed"), Physics(max_contacts=16),
+      Physics(mass_matrix="constant", max_contacts=24))]
+  assert deepest[0] > 3 * MAX_OVERLAP_M and deepest[1] < deepest[0] / 3
+  assert deepest[2] < MAX_OVERLAP_M / 2

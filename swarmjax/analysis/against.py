@@ -9,7 +9,7 @@ import pandas as pd
 
 from swarmjax.analysis.figures import STRATEGY_COLOURS, held_out_success
 from swarmjax.analysis.heatmaps import _figure, _save, suptitle
-from swarmjax.analysis.summary import Z95
+from swarmjax.analysis.summary import Z95, wilson_interval
 from swarmjax.sim.model import STRATEGIES
 
 
@@ -80,24 +80,41 @@ def against_figure(trials: pd.DataFrame, path, axis: str = "n_robots"):
   if len(goal):
     held = held_out_by(goal, axis)
     labels = sorted(held["prey_distance_cm"].unique())
-    shades = dict(zip(labels, np.linspace(0.35, 1.0, len(labels))))
+    shades = dict(zip(labels, np.linspace(0.35, 1.0, len(labels)) if len(labels) > 1 else [1.0]))
     for s in strategies:
       ax = next(axes)
       for label, rows in held[held.strategy == s].groupby("prey_distance_cm"):
         ax.errorbar(rows[axis], rows["success"],
                     yerr=[rows["success"] - rows["low"], rows["high"] - rows["success"]],
                     marker="o", capsize=3, alpha=shades[label], color=STRATEGY_COLOURS[s],
-                    label=f"prey {label:g} cm")
+                    label=f"prey {label:g} cm, chosen cell")
+        trials_at = goal[(goal.strategy == s) & (goal.prey_distance_cm == label)]
+        mean = grid_success(trials_at, axis)
+        ax.errorbar(mean[axis], mean["success"],
+                    yerr=[mean["success"] - mean["low"], mean["high"] - mean["success"]],
+                    marker="s", ms=4, ls="--", capsize=2, alpha=shades[label],
+                    color=STRATEGY_COLOURS[s], label=f"prey {label:g} cm, grid mean")
       ax.set(xlabel=a.label, ylabel="success rate", ylim=(-0.02, 1.02),
              title=f"goal search, {s}: success")
       _ticks(ax, values, a)
       ax.legend(fontsize=7)
   seeds = trials["seed"].nunique()
-  suptitle(fig, a.title,
-           caption=f"chain formation: mean over every trial of the grid ({seeds} seeds a cell), "
-           "bars 95% intervals; goal search: success at the cell chosen on the even seeds, "
-           "read on the odd ones, bars Wilson 95% intervals")
+  parts = ([f"chain formation: mean over every trial of the grid ({seeds} seeds a cell), bars "
+            "95% intervals"] if len(chains) else []) + (
+      ["goal search: success at the cell chosen on the even seeds, read on the odd ones "
+       "(solid), and over every trial of the grid (dashed), bars Wilson 95% intervals"]
+      if len(goal) else [])
+  suptitle(fig, a.title, caption="; ".join(parts))
   return _save(fig, path)
+
+
+def grid_success(trials: pd.DataFrame, axis: str) -> pd.DataFrame:
+  """Per ``axis`` value: the success rate over every trial of the grid and its Wilson 95%
+  interval."""
+  g = trials.groupby(axis)["success"].agg(["sum", "count"]).reset_index()
+  low, high = wilson_interval(g["sum"], g["count"])
+  return pd.DataFrame({axis: g[axis], "success": g["sum"] / g["count"], "low": low,
+                       "high": high})
 
 
 def _ticks(ax, values, a: Axis) -> None:

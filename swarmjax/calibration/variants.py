@@ -154,6 +154,6 @@ class CalibrationConfig:
                strategies=tuple(d["strategies"]), robots=tuple(d["robots"]),
                grid=tuple(d["grid"]), seeds=tuple(d["seeds"]), steps=int(d["steps"]),
                params=params_from_json(d["params"], d["robots"]),
-               physics=physics_from_json(d["physics"]))
+               physics=physics_from_json(d["physics"], d["robots"]))
 
 

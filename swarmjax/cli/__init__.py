@@ -336,11 +336,6 @@ def main(argv=None) -> int:
         print(f"tables and figures in {args.out}")
       else:
         print(f"unfinished ({status}): rerun the same command to carry on ({args.out})")
-      if status == "interrupted":
-        # Everything finished is written: a second Ctrl-C during the interpreter's teardown
-        # (which puts back the default handler) would end the process by the signal instead of
-        # with the interrupted run's status.
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
       return SWEEP_EXIT[status]
     elif args.command == "report":
       from swarmjax.analysis.report import write_report
@@ -377,5 +372,16 @@ def main(argv=None) -> int:
   return 0
 
 
+def run() -> None:
+  """The ``swarmjax`` command: ``main``, and its exit status. After an interrupted sweep,
+  everything finished is written, so a second Ctrl-C during the interpreter's teardown (which
+  puts back the default handler) is ignored rather than ending the process by the signal instead
+  of with the interrupted run's status."""
+  status = main()
+  if status == SWEEP_EXIT["interrupted"]:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+  sys.exit(status)
+
+
 if __name__ == "__main__":
-  sys.exit(main())
+  run()

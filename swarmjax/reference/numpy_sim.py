@@ -83,8 +83,9 @@ class ReferenceTrial:
   def __init__(self, setup: Setup, params: Params, physics: Physics, pose, seed: int = 0,
                p_expl_chain: float = 0.01, p_chain_expl: float = 0.001, draws=None,
                model: Model = Model()):
-    require(setup.n_obstacles == 0 and params.arena == "none",
-            "the reference simulates the thesis's empty plane: no obstacles, no arena")
+    require(setup.n_obstacles == 0 and params.arena == "none" and not setup.dynamic_prey,
+            "the reference simulates the thesis's empty plane and fixed prey: no obstacles, no "
+            "arena, no prey that comes and goes")
     self.setup, self.p, self.physics = setup, params, reference_physics(physics)
     self.options = model
     self.terms = STRATEGY_TERMS[setup.strategy]

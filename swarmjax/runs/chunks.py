@@ -264,6 +264,7 @@ def _run_program(tasks, physics, steps, chunk, batch, segment, devices, shard, r
     if not deadline.allows(needs_compile=compiled is None):
       return timings
     rows = [task.rows.iloc[k * size:(k + 1) * size] for task, size, _, k in batch]
+    real = sum(len(r) for r in rows)  # the trials of the batch, less the padding of short chunks
     padded = pd.concat([r if len(r) == size else pd.concat([r, r.iloc[[-1] * (size - len(r))]])
                         for r, (_, size, _, _) in zip(rows, batch)])
     models = [m for (task, size, _, _), r in zip(batch, rows)
@@ -296,7 +297,7 @@ def _run_program(tasks, physics, steps, chunk, batch, segment, devices, shard, r
     names = " + ".join(dict.fromkeys(task.name for task, *_ in batch))
 
     def after_segment(done: int, seconds: float) -> bool:
-      bar.inside(names, done, int(steps), total)
+      bar.inside(names, done, int(steps), real)
       return deadline.allows_segment(seconds)
 
     t0 = time.perf_counter()

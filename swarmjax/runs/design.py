@@ -307,7 +307,8 @@ class SweepConfig:
     # a config predates read as the code that wrote it ran (config.as_recorded).
     model = Model(**as_recorded(Model, d.pop("model", dataclasses.asdict(Model.v1()))))
     robots = (*d.get("robots", cls.robots), d.get("goal_robots", cls.goal_robots),
-              *(d.get("group_sizes", ()) if "group_size" in d.get("experiments", ()) else ()))
+              *(d.get("group_sizes", cls.group_sizes)
+                if "group_size" in d.get("experiments", ()) else ()))
     physics = physics_from_json(d.pop("physics"), robots)
     params = params_from_json(d.pop("params"), robots)
     return cls(params=params, physics=physics, model=model,

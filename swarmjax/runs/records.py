@@ -24,11 +24,7 @@ PARAMS_BEFORE_ITS_FIELD = {"r_init_rule": "fixed"}
 PHYSICS_BEFORE_ITS_FIELD = {"matmul_precision": "default", "mass_matrix": "recomputed",
                             "transmission": "mjx", "contact_margin": 0.0, "constraint": "mjx",
                             "camera": "xla"}
-# Physics fields whose rule changes what runs only for groups larger than a size: a record of no
-# larger group reads them with today's default, where both give the same runs
-# (physics_from_json). The contact rows followed no rule before contact_rows_rule, which changes
-# nothing up to 16 robots.
-PHYSICS_BEFORE_ITS_FIELD_ABOVE = {"contact_rows_rule": ("fixed", 16)}
+
 
 
 def as_recorded(kind, recorded: dict) -> dict:
@@ -44,13 +40,15 @@ def _tuples(d: dict) -> dict:
 
 
 def physics_from_json(recorded: dict, robots=()) -> Physics:
-  """``Physics`` of a record of groups of ``robots`` (``as_recorded``; a rule field it lacks
-  reads as before it existed only where some group is large enough for the rule to matter,
-  ``PHYSICS_BEFORE_ITS_FIELD_ABOVE``)."""
-  largest = max(robots, default=0)
-  before = {name: value for name, (value, size) in PHYSICS_BEFORE_ITS_FIELD_ABOVE.items()
-            if largest > size}
-  return Physics(**as_recorded(Physics, {**before, **_tuples(recorded)}))
+  """``Physics`` of a record of groups of ``robots`` (``as_recorded``). The contact rows followed
+  no rule before ``contact_rows_rule``: a record that lacks it reads as "fixed" where some group
+  is large enough for the rule to change its rows (more than twice its ``max_contacts``), and
+  with the default elsewhere, where both give the same runs."""
+  recorded = _tuples(recorded)
+  rows = recorded.get("max_contacts", Physics().max_contacts)
+  large = rows > 0 and max(robots, default=0) > 2 * rows
+  before = {"contact_rows_rule": "fixed"} if large else {}
+  return Physics(**as_recorded(Physics, {**before, **recorded}))
 
 
 def model_from_json(recorded: dict) -> Model:

@@ -12,7 +12,8 @@ a robot's body is) and a circle without colour for the sensors. A trial draws it
 ``Setup.n_obstacles`` obstacles from its seed alone (a stream of their own, so a robot's start
 is the same with or without them, and every cell of a grid meets the same field), uniformly over
 the annulus between the start disc and ``Params.obstacle_field``, each at least
-``Params.obstacle_gap`` clear of the start disc, the prey, the walls and the others.
+``Params.obstacle_gap`` clear of the prey, the walls and the others and beyond the start disc
+(the disc the robots' centres start in).
 """
 
 import math

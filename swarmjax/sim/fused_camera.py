@@ -153,17 +153,19 @@ def camera(index, pose, scene: Scene, params: Params, cull: bool = True, num_war
   return seen_objects(out[_COUNT] > 0, out[_NEAREST], out[_SIN], out[_COS], scene.colour)
 
 
-def gpu_lowering_text(n_robots: int, params: Params, **options) -> str:
+def gpu_lowering_text(n_robots: int, params: Params, n_walls: int = 0, **options) -> str:
   """StableHLO of the kernel lowered for CUDA (Pallas' Triton lowering runs on any host), vmapped
   over robots and a batch of 2 trials: the check, without a GPU, that Triton takes every op.
-  options: `camera`'s own (cull, observer_frame, num_warps)."""
+  n_walls: the scene's walls (their path through the kernel); options: `camera`'s own (cull,
+  observer_frame, num_warps)."""
   from jax import export  # noqa: PLC0415  (only this check needs it)
 
   n_obj = n_robots + 2
   scene = Scene(centre=jax.ShapeDtypeStruct((2, n_obj, 2), jnp.float32),
                 radius=jax.ShapeDtypeStruct((2, n_obj), jnp.float32),
                 colour=jax.ShapeDtypeStruct((2, n_obj), jnp.int32),
-                present=jax.ShapeDtypeStruct((2, n_obj), bool))
+                present=jax.ShapeDtypeStruct((2, n_obj), bool),
+                walls=jax.ShapeDtypeStruct((2, n_walls, 3), jnp.float32) if n_walls else None)
   pose = jax.ShapeDtypeStruct((2, n_robots, 3), jnp.float32)
 
   def trial(pose, scene):

@@ -78,9 +78,9 @@ class Params:
   # The environment beyond the thesis's empty plane (swarmjax.sim.arena): walls (ARENAS) at
   # arena_size from the nest's centre (half the side of the square, the circle's radius), and the
   # static obstacles a setup asks for (Setup.n_obstacles): cylinders of radius r_obstacle drawn
-  # per seed within obstacle_field of the nest's centre, outside the start disc, with at least
-  # obstacle_gap of free space (more than a robot's width) between any two of them, and between
-  # one and the start disc, the prey or a wall.
+  # per seed within obstacle_field of the nest's centre, with at least obstacle_gap of free space
+  # (more than a robot's width) between any two of them and between one and the prey or a wall,
+  # and obstacle_gap beyond the start disc (the disc the robots' centres start in).
   arena: str = "none"
   arena_size: float = 5.0
   r_obstacle: float = 0.10
@@ -110,6 +110,10 @@ class Params:
     require(self.prey_distance_between in PREY_DISTANCE_BETWEEN,
             f"prey_distance_between must be one of {', '.join(PREY_DISTANCE_BETWEEN)}, got "
             f"{self.prey_distance_between!r}")
+    for name in ("prey_hold_s", "prey_timeout_s"):
+      require(getattr(self, name) >= self.t_control,
+              f"{name} must be at least one control step ({self.t_control} s), got "
+              f"{getattr(self, name)}")
     require(self.arena in ARENAS,
             f"arena must be one of {', '.join(ARENAS)}, got {self.arena!r}")
     require(self.r_init_rule in R_INIT_RULES,

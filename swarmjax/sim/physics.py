@@ -83,9 +83,9 @@ class Physics:
   # default, takes the larger of max_contacts and half the robots (rounded up), so up to 16
   # robots it is max_contacts and a crowd where each robot touches one other keeps a row per
   # contact. 40 robots on 2 CPU cores touch up to 20 pairs at once where they start, and with 8
-  # rows the deepest overlap is then 4.9 mm (8 trials), 2.5 mm with 16; two rings of 9 robots
-  # driven into the nest overlap 20.0 mm with 8 rows, 5.7 with 16 and 0.9 with 24
-  # (tests/test_world.py). "fixed": max_contacts at every size.
+  # rows the deepest overlap of 8 trials' first 15 s is 4.87 mm, with the rule's 20 2.03 mm; two
+  # rings of 9 robots driven into the nest overlap 20.0 mm with 8 rows, 5.7 with 16 and 0.9 with
+  # 24 (tests/test_world.py). "fixed": max_contacts at every size.
   contact_rows_rule: str = "half_the_robots"
   # MJX implementation: "jax" (MJX-JAX) or "warp" (MuJoCo Warp behind MJX's API; needs the
   # warp-lang package and, on the GPU, CUDA). Under "warp" every trial gets ``max_contacts``
