@@ -105,8 +105,9 @@ def test_keeping_the_deepest_contacts_changes_nothing_while_they_cover_every_tou
   # head-on, 2 in the nest). The 2 deepest rows give the trajectory of all 6; 1 row does not.
   pose = [[0.3, 0.6, 0.0], [0.7, 0.6, np.pi], [0.5, 0.0, np.pi]]
   every, gaps_every = drive(pose, np.ones((3, 2)), 60)
-  two, gaps_two = drive(pose, np.ones((3, 2)), 60, Physics(max_contacts=2))
-  one, _ = drive(pose, np.ones((3, 2)), 60, Physics(max_contacts=1))
+  two, gaps_two = drive(pose, np.ones((3, 2)), 60,
+                        Physics(max_contacts=2, contact_rows_rule="fixed"))
+  one, _ = drive(pose, np.ones((3, 2)), 60, Physics(max_contacts=1, contact_rows_rule="fixed"))
   assert gaps_every.min() < PH.contact_margin  # contacts acted (from a gap of the margin on)
   np.testing.assert_allclose(np.asarray(two.qpos), np.asarray(every.qpos), atol=1e-5)
   np.testing.assert_allclose(gaps_two, gaps_every, atol=1e-5)
