@@ -217,6 +217,18 @@ def test_leave_rule_what_blocks_leaving(extra, tail_rule_leaves):
   assert left == tail_rule_leaves
 
 
+# Model.leave_neighbourhood: an explorer circling the tail (0.15 m, d_expl), one passing at 0.3 m
+# and one near the camera's range (0.48 m); which hold a green tail in place under each reading.
+@pytest.mark.parametrize("neighbourhood, held_at", [
+    ("camera", (0.15, 0.3, 0.48)), ("d_chain", (0.15, 0.3)), ("proximity", (0.15,))])
+def test_leave_neighbourhood_how_near_an_explorer_holds_a_tail(neighbourhood, held_at):
+  for dist in (0.15, 0.3, 0.48):
+    seen = objects((1, B, 0.4, 0.0), (2, X, dist, 1.0))
+    left = step(member(G), seen, leave_rule="tail_no_explorer",
+                leave_neighbourhood=neighbourhood, **LEAVE).state == BE
+    assert left == (dist not in held_at), (neighbourhood, dist)
+
+
 @pytest.mark.parametrize("rule", ["only_previous", "nothing_else", "tail_no_explorer"])
 def test_leave_rule_every_reading_lets_a_lone_tail_leave(rule):
   assert step(member(G), objects((1, B, 0.4, 0.0)), leave_rule=rule, **LEAVE).state == BE

@@ -86,3 +86,19 @@ def test_reference_join_adaptation_among_explorers(adaptation, u, joins):
           Perceived(3, Colour.NEST, 0.3, 0.0)]
   ref.transition(0, explorer, seen, u)
   assert (explorer.state == State.CHAIN_LAST) == joins
+
+
+@pytest.mark.parametrize("neighbourhood, leaves", [("camera", False), ("d_chain", False),
+                                                   ("proximity", True)])
+def test_reference_leave_neighbourhood_of_a_passing_explorer(neighbourhood, leaves):
+  # tests/test_controller.py's rule in the reference: a green tail that sees its blue previous
+  # and an explorer passing 0.3 m away leaves only where the neighbourhood is the proximity range.
+  from swarmjax.reference.numpy_sim import Perceived, Robot
+  pose = np.array([[0.4, 0.0, 0.0], [0.0, 0.4, 0.0], [-0.4, 0.0, 0.0]])
+  ref = ReferenceTrial(sj.Setup(3, "aligning"), sj.Params(), sj.Physics(), pose,
+                       p_chain_expl=1.0, model=sj.Model(leave_neighbourhood=neighbourhood))
+  tail = Robot()
+  tail.state, tail.colour, tail.positioned = State.CHAIN_LAST, Colour.GREEN, True
+  seen = [Perceived(1, Colour.BLUE, 0.4, 0.0), Perceived(2, Colour.EXPLORER, 0.3, 1.0)]
+  ref.transition(0, tail, seen, 0.0)
+  assert (tail.state == State.BACKWARD_EXPLORER) == leaves

@@ -183,6 +183,13 @@ class ReferenceTrial:
     explorers = sum(o.colour == Colour.EXPLORER for o in seen)
     return 1 - (1 - self.p_ec) ** (1 + explorers)
 
+  def explorer_near(self, seen) -> bool:
+    """A robot with its LEDs off within condition 2's neighbourhood (Model.leave_neighbourhood)."""
+    reach = {"camera": np.inf, "d_chain": self.p.d_chain,
+             "proximity": self.p.r_sbot + self.p.proximity_range}[
+                 self.options.leave_neighbourhood]
+    return any(o.colour == Colour.EXPLORER and o.dist <= reach for o in seen)
+
   def transition(self, i, robot, seen, u):
     """docs/model.md's table (section 5), first match wins, as plain branches."""
     p = self.p
@@ -224,7 +231,7 @@ class ReferenceTrial:
       may_leave = {
           "only_previous": previous is not None and nothing_else,
           "nothing_else": nothing_else,
-          "tail_no_explorer": not (sees(NEXT[robot.colour]) or sees(Colour.EXPLORER)
+          "tail_no_explorer": not (sees(NEXT[robot.colour]) or self.explorer_near(seen)
                                    or sees(Colour.PREY)),
       }[self.options.leave_rule]
       if merge or (u < self.p_ce and may_leave):

@@ -26,6 +26,14 @@ LEAVE_RULES = (
     "tail_no_explorer",  # the two restrictions the thesis explains: no next colour (the robot
     # is a tail), no robot with its LEDs off (explorers rely on it); and no prey
 )
+# Under leave_rule=tail_no_explorer, condition 2's second restriction ("no explorer in its
+# neighbourhood") counts the robots with their LEDs off that a tail perceives...
+LEAVE_NEIGHBOURHOOD = (
+    "camera",  # ...anywhere in view (within d_camera)
+    "d_chain",  # ...nearer than d_chain (perceived): nearer than its own chain's members stand
+    "proximity",  # ...within its proximity sensors' reach (perceived distance at most r_sbot +
+    # proximity_range): an explorer circling it at d_expl, not one passing at a chain's distance
+)
 # A joiner (CHAIN_LAST, not yet positioned) goes back to exploring when...
 JOINER_GIVE_UP = (
     "crowded_or_lost",  # ...it perceives more than one chain-member, or loses its previous one
@@ -88,7 +96,8 @@ class Model:
   leave_rule: condition 2, one of LEAVE_RULES; joiner_give_up: one of JOINER_GIVE_UP;
   member_alone: one of MEMBER_ALONE; align_next: one of ALIGN_NEXT; head_align: one of
   HEAD_ALIGN; joiner_motion: one of JOINER_MOTION; merge_distance: one of MERGE_DISTANCE;
-  join_count: one of JOIN_COUNT; join_adaptation: one of JOIN_ADAPTATION (beyond the thesis).
+  join_count: one of JOIN_COUNT; join_adaptation: one of JOIN_ADAPTATION (beyond the thesis);
+  leave_neighbourhood: one of LEAVE_NEIGHBOURHOOD.
   """
 
   leave_rule: str = "tail_no_explorer"
@@ -100,6 +109,7 @@ class Model:
   merge_distance: str = "body_gap"
   join_count: str = "with_nest"
   join_adaptation: str = "fixed"
+  leave_neighbourhood: str = "camera"
 
   def __post_init__(self):
     for name, choices in CHOICES.items():
@@ -120,6 +130,7 @@ class Model:
 CHOICES = {"leave_rule": LEAVE_RULES, "joiner_give_up": JOINER_GIVE_UP,
            "member_alone": MEMBER_ALONE, "align_next": ALIGN_NEXT, "head_align": HEAD_ALIGN,
            "joiner_motion": JOINER_MOTION, "merge_distance": MERGE_DISTANCE,
-           "join_count": JOIN_COUNT, "join_adaptation": JOIN_ADAPTATION}
+           "join_count": JOIN_COUNT, "join_adaptation": JOIN_ADAPTATION,
+           "leave_neighbourhood": LEAVE_NEIGHBOURHOOD}
 
 STRATEGIES = tuple(STRATEGY_TERMS)
