@@ -183,3 +183,27 @@ def test_survival_and_over_time_figures_draw_a_band_per_curve():
   fig = figures.success_over_time_figure(table, None)
   assert all(len(ax.collections) == 1 for ax in fig.axes if ax.get_visible() and ax.lines)
   plt.close(fig)
+
+
+def test_trials_end_found_elsewhere_bent_or_short_and_old_tables_draw_no_why_figure():
+  table = goal_table(lambda i, j: 0.3, seeds=8)
+  rng = np.random.default_rng(1)
+  table["directions_reached"] = np.where(table.success, 1 / 36, rng.choice([0.0, 2 / 36],
+                                                                           len(table)))
+  table["needed_chain_s"] = rng.choice([50.0, HORIZON], len(table))
+  kinds = figures.outcome_kinds(table)
+  assert (kinds[table.success] == "found").all()
+  failed = ~table.success
+  assert (kinds[failed & (table.directions_reached > 0)] == "elsewhere").all()
+  bare = failed & (table.directions_reached == 0)
+  assert (kinds[bare & (table.needed_chain_s < HORIZON)] == "bent").all()
+  assert (kinds[bare & (table.needed_chain_s == HORIZON)] == "short").all()
+  fig = figures.why_figure(table, None)
+  (ax,) = fig.axes
+  heights = [p.get_height() for p in ax.patches]  # one bar of four stacked shares
+  assert sum(heights) == pytest.approx(1.0)
+  _, held_out = figures.split_half_best(table)
+  assert heights[0] == pytest.approx(held_out.success.mean())
+  plt.close(fig)
+  old = table.assign(directions_reached=np.nan)
+  assert figures.why_figure(old, None) is False

@@ -157,6 +157,44 @@ def test_scripted_chain_of_three_finds_the_prey_at_once():
   np.testing.assert_array_equal(trace.ctrl.state[-1], [CNL, CNL, CL])
 
 
+def test_chain_diagnostics_of_two_standing_chains_that_miss_the_prey():
+  """Two lit static chains of three, pointing up (90 degrees) and left (180), 1 cm beyond the
+  exact reach of three members, the prey of the 180 cm setup on the right: not found, yet each
+  chain has a prey of its own direction in view, so 2 of the 36 directions round the nest are
+  reached; the needed chain stands from the start (noise-free)."""
+  from scenes import member, swarm
+  params = sj.Params()
+  setup = sj.Setup(6, "static", prey_distance=params.prey_distance_for_label(180))
+  step = params.d_chain + params.r_sbot
+  radii = [params.r_nest + params.d_chain + 0.01 + k * step for k in range(3)]
+  pose = ([[0.0, r, 0.0] for r in radii] + [[-r, 0.0, 0.0] for r in radii])
+  chain = (member(Colour.BLUE, CNL), member(Colour.GREEN, CNL), member(Colour.RED, CL))
+  outcome, _ = sj.run_scenario(setup, pose, swarm(*chain, *chain), 20, p_chain_expl=1e-9,
+                               params=params.noise_free())
+  assert not outcome.success and outcome.n_chains == 2
+  assert outcome.directions_reached == pytest.approx(2 / 36)
+  assert outcome.chain_length_max == 3 and outcome.needed_chain_time == 0.0
+  assert outcome.chains_mean == 2 and outcome.chains_started == 0
+
+
+def test_an_explorer_by_the_nest_starts_a_chain_and_is_counted_once():
+  """One forward explorer beside the nest, P e->c 1: it joins the nest, finds its place and
+  lights up as a first member (one chain started); a lone member cannot reach the 180 cm prey,
+  so the needed chain never stands (the horizon) and chain formation reports no directions."""
+  from scenes import robot, swarm
+  params = sj.Params().noise_free()
+  pose = [[params.r_nest + 0.1, 0.0, 0.0]]
+  for setup in (sj.Setup(1, "static", prey_distance=params.prey_distance_for_label(180)),
+                sj.Setup(1, "static")):
+    outcome, trace = sj.run_scenario(setup, pose, swarm(robot()), 150, p_expl_chain=1.0,
+                                     p_chain_expl=1e-9, params=params)
+    assert trace.ctrl.positioned[-1, 0] and outcome.chains_started == 1
+    assert outcome.chain_length_max == 1 and 0 < outcome.chains_mean < 1
+    if setup.has_prey:
+      assert outcome.needed_chain_time == pytest.approx(15.0) and not outcome.success
+  assert np.isnan(outcome.directions_reached) and np.isnan(outcome.needed_chain_time)
+
+
 def test_a_circling_joiner_spirals_clockwise_round_the_member_it_joined():
   """A lit head at d_chain from the nest and a joiner 15 cm from it, 80 degrees round from the
   outward direction, where a clockwise explorer first loses the nest from view (noise-free)."""

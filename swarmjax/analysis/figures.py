@@ -363,3 +363,75 @@ def _shared_scale(trials: pd.DataFrame, metric: str) -> tuple:
     values = values[np.isfinite(values)]
     return float(values.max()) if values.size else np.nan
   return top(means), top(sds)
+
+
+# Why a goal-search trial ends as it does, from the chains' diagnostics (docs/model.md): the
+# share of each kind at a setup's held-out pair, drawn bottom to top.
+OUTCOME_KINDS = (
+    ("found", "found the prey", "tab:green"),
+    ("elsewhere", "failed: a chain reached the prey's distance elsewhere", "tab:orange"),
+    ("bent", "failed: a chain had the members, never the distance", "tab:purple"),
+    ("short", "failed: no chain ever had the members", "0.55"),
+)
+
+
+def outcome_kinds(trials: pd.DataFrame) -> pd.Series:
+  """Each trial's OUTCOME_KINDS name: found; else a connected member came within camera range of
+  a point at the prey's distance (``directions_reached`` > 0: the chains pointed elsewhere);
+  else a chain had the members the distance needs (``needed_chain_s`` before the horizon) but
+  never reached it; else no chain ever had them."""
+  horizon = horizon_of(trials)
+  kind = np.where(trials["success"], "found",
+                  np.where(trials["directions_reached"] > 0, "elsewhere",
+                           np.where(trials["needed_chain_s"] < horizon, "bent", "short")))
+  return pd.Series(kind, trials.index)
+
+
+def why_figure(sub: pd.DataFrame, path):
+  """Goal search: how the trials at each setup's held-out pair (chosen on the even seeds, drawn
+  from the odd ones) end (OUTCOME_KINDS, stacked shares), one panel per strategy, a bar per prey
+  distance, with the mean share of the 36 directions round the nest that the chains reached
+  (``directions_reached``). Needs the chains' diagnostics; returns False without drawing for
+  tables older than them."""
+  if "directions_reached" not in sub or sub["directions_reached"].isna().all():
+    return False
+  import matplotlib.pyplot as plt
+  strategies = [s for s in STRATEGIES if s in set(sub["strategy"])]
+  distances = sorted(sub["prey_distance_cm"].unique())
+  fig, axes = plt.subplots(1, len(strategies),
+                           figsize=(max(3.3 * len(strategies) + 0.9, 6.5), 4.6),
+                           squeeze=False, sharey=True, layout="constrained")
+  for ax, strategy in zip(axes[0], strategies):
+    ring = []
+    for i, distance in enumerate(distances):
+      setup = sub[(sub["strategy"] == strategy) & (sub["prey_distance_cm"] == distance)]
+      if setup.empty:
+        ring.append(np.nan)
+        continue
+      _, held_out = split_half_best(setup)
+      shares = outcome_kinds(held_out).value_counts(normalize=True)
+      bottom = 0.0
+      for name, label, colour in OUTCOME_KINDS:
+        share = float(shares.get(name, 0.0))
+        ax.bar(i, share, bottom=bottom, color=colour, width=0.7,
+               label=label if i == 0 else None)
+        bottom += share
+      ring.append(float(held_out["directions_reached"].mean()))
+    ax.plot(range(len(distances)), ring, color="k", marker="o", ms=4, lw=1,
+            label="mean share of the 36 directions reached")
+    ax.set_xticks(range(len(distances)), [f"{d:g}" for d in distances])
+    pad = 0.5 + 0.5 * (len(distances) < 3)  # a lone bar keeps a bar's width
+    ax.set_xlim(-pad, len(distances) - 1 + pad)
+    ax.set_xlabel("prey distance label (cm)", fontsize=8)
+    ax.set_title(strategy, fontsize=9)
+    ax.set_ylim(0, 1)
+    ax.tick_params(labelsize=TICK_FONT)
+    ax.grid(alpha=0.3, axis="y")
+  axes[0][0].set_ylabel("share of the held-out trials", fontsize=8)
+  handles, labels = axes[0][0].get_legend_handles_labels()
+  fig.legend(handles, labels, loc="outside lower center", ncol=2, fontsize=7)
+  n = len(split_half_best(sub[sub["setup_id"] == sub["setup_id"].iloc[0]])[1])
+  suptitle(fig, "goal search: how the trials end at each setup's best pair (chosen on the even "
+           f"seeds, drawn from the {n} odd ones); line: the share of 36 directions round the nest "
+           "at the prey's distance that a connected chain had within camera range", fontsize=9)
+  return _save(fig, path)

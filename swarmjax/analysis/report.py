@@ -28,6 +28,7 @@ from swarmjax.analysis.figures import (
   setup_figure,
   success_over_time_figure,
   survival_figure,
+  why_figure,
 )
 from swarmjax.analysis.summary import summarize
 from swarmjax.analysis.survival import (
@@ -121,6 +122,7 @@ FIGURES = {
     "over_time": [(success_over_time_figure, "over-time", "success over time"),
                   (survival_figure, "survival",
                    "share of trials not yet successful over time (Kaplan-Meier)")],
+    "why": [(why_figure, "why", "how the trials end: found, pointed elsewhere, bent or short")],
     "group_size": [(functools.partial(against_figure, axis="n_robots"), "robots",
                     "against the number of robots")],
     "failures": [(functools.partial(against_figure, axis="failure_rate"), "failures",
@@ -172,7 +174,8 @@ def write_report(out_dir: str) -> str:
     for figure in record.figures:
       for draw, suffix, caption in FIGURES[figure]:
         name = f"{experiment}-{suffix}.png"
-        draw(sub, os.path.join(fig_dir, name))
+        if draw(sub, os.path.join(fig_dir, name)) is False:  # its columns predate the table
+          continue
         drawn.append(name)
         lines.append(f"![{experiment.replace('_', ' ')} {caption}](figures/{name})")
     has_time = any(metric == TIME_METRIC for metric, _ in metrics)

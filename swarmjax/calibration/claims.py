@@ -16,7 +16,8 @@ CM = 100.0
 
 
 MEASURES = {"connected": "max_distance_m", "any_lit": "max_distance_any_m"}
-DIAGNOSTICS = ("n_lit", "n_connected", "lit_mean", "connected_mean", "link_breaks")
+DIAGNOSTICS = ("n_lit", "n_connected", "lit_mean", "connected_mean", "link_breaks",
+               "chain_length_max", "chains_mean", "chains_started")
 
 
 def cell_table(trials: pd.DataFrame) -> pd.DataFrame:

@@ -164,7 +164,7 @@ EXPERIMENTS = {
                      "{r.success_rate:.2f} ({r.success_low95:.2f}-{r.success_high95:.2f})"),
                     ("completion time (s)",
                      "{r.completion_time_s_mean:.0f} +- {r.completion_time_s_sd:.0f}")),
-        figures=("distance", "over_time"), tables=("held_out",)),
+        figures=("distance", "over_time", "why"), tables=("held_out",)),
     # Beyond the thesis (its future work): how the group size changes chain formation and goal
     # search, on the thesis's grid. Its setups with a prey are goal search, the others chain
     # formation; a setup's id names its group size (and prey label).

@@ -59,7 +59,11 @@ def diagnostic_columns(outcome: Outcome) -> dict:
   """The per-trial diagnostics as named columns (docs/model.md, "Diagnostics")."""
   columns = {"max_distance_any_m": outcome.max_distance_any, "n_lit": outcome.n_lit,
              "n_connected": outcome.n_connected, "lit_mean": outcome.lit_mean,
-             "connected_mean": outcome.connected_mean, "link_breaks": outcome.link_breaks}
+             "connected_mean": outcome.connected_mean, "link_breaks": outcome.link_breaks,
+             "chain_length_max": outcome.chain_length_max,
+             "needed_chain_s": outcome.needed_chain_time, "chains_mean": outcome.chains_mean,
+             "chains_started": outcome.chains_started,
+             "directions_reached": outcome.directions_reached}
   for state in State:
     columns[f"time_{state.name.lower()}"] = np.asarray(outcome.state_time)[:, state]
   for cond in Cond:

@@ -13,7 +13,7 @@ from swarmjax.checks import require
 from swarmjax.runs.chunks import Segmented
 from swarmjax.runs.design import SEGMENT_STEPS, SweepConfig
 from swarmjax.runs.frames import outcome_frame
-from swarmjax.runs.schema import read_table
+from swarmjax.runs.schema import DIAGNOSTICS_ADDED, read_table
 from swarmjax.runs.storage import read_metadata, recorded_metadata
 from swarmjax.sim.batch import compiled_batch, compiled_segments, validate_batch
 from swarmjax.sim.knobs import knobs
@@ -75,11 +75,13 @@ def replay(out_dir: str, setup_id: str, p_expl_chain: float, p_chain_expl: float
 
 
 def differences(recorded: pd.Series, again: pd.Series) -> list:
-  """(column, recorded, replayed) for every column where the two rows differ (NaN equals NaN)."""
+  """(column, recorded, replayed) for every column where the two rows differ (NaN equals NaN;
+  a diagnostic the table predates, read empty, is not compared)."""
   out = []
   for column in recorded.index:
     a, b = recorded[column], again[column]
-    same = bool(a == b) or bool(pd.isna(a) and pd.isna(b))
+    same = (bool(a == b) or bool(pd.isna(a) and pd.isna(b))
+            or (column in DIAGNOSTICS_ADDED and bool(pd.isna(a))))
     if not same:
       out.append((column, a, b))
   return out

@@ -42,6 +42,9 @@ SETUP = (
 # Columns a table written before they existed lacks, and what such a table held: setup columns
 # a constant, measures a function of the table (its prey was the thesis's, found on success).
 ADDED = {"failure_rate": 0.0, "n_obstacles": 0}
+# Diagnostics a table written before them lacks: read empty, where the table has diagnostics.
+DIAGNOSTICS_ADDED = {"chain_length_max", "needed_chain_s", "chains_mean", "chains_started",
+                     "directions_reached"}
 DERIVED = {"prey_found": lambda t: t["success"].astype("int32"),
            "prey_wait_s": lambda t: t["completion_time_s"].where(t["success"].astype(bool))}
 PAIR = (
@@ -62,6 +65,18 @@ MEASURES = (
     Column("nan", "bool", "", "the physics produced NaN"),
     Column("placement_failed", "bool", "", "no overlap-free start was found"),
 )
+# Diagnostics of the chains' course (float32 so that a table older than them reads them empty).
+CHAIN_DIAGNOSTICS = (
+    Column("chain_length_max", "float32", "", "members of the longest connected chain at any step"),
+    Column("needed_chain_s", "float32", "s",
+           "first time a connected chain had the members the prey's distance needs; the horizon "
+           "when never; empty without a prey"),
+    Column("chains_mean", "float32", "", "chains (as n_chains), averaged over the steps"),
+    Column("chains_started", "float32", "", "times a robot took its place as a first member"),
+    Column("directions_reached", "float32", "",
+           "share of 36 points round the nest at the prey's distance that a connected member had "
+           "within camera range at some step; empty without a prey"),
+)
 DIAGNOSTICS = (
     Column("max_distance_any_m", "float32", "m", "nest centre to the farthest lit member"),
     Column("n_lit", "int32", "", "lit members at the end"),
@@ -70,7 +85,7 @@ DIAGNOSTICS = (
     Column("connected_mean", "float32", "", "connected members, averaged over the steps"),
     Column("link_breaks", "int32", "",
            "times a connected member lost its connection while staying lit"),
-) + _states("time", "float32", "", "fraction of robot-time in state") + tuple(
+) + CHAIN_DIAGNOSTICS + _states("time", "float32", "", "fraction of robot-time in state") + tuple(
     Column(f"changes_{c.name.lower()}", "int32", "", f"state changes fired by condition {c.name}")
     for c in Cond)
 
@@ -110,11 +125,13 @@ def _dtype_is(series: pd.Series, dtype: str) -> bool:
 def with_added(frame: pd.DataFrame) -> pd.DataFrame:
   """A table read back from disk with the ``ADDED`` and ``DERIVED`` columns it predates filled
   in, in their places (a table written before robot failures ran without any)."""
-  missing = [c for c in TRIAL if c.name in {**ADDED, **DERIVED} and c.name not in frame.columns]
+  fill = {**ADDED, **({name: float("nan") for name in DIAGNOSTICS_ADDED}
+                      if "link_breaks" in frame.columns else {})}
+  missing = [c for c in TRIAL if c.name in {**fill, **DERIVED} and c.name not in frame.columns]
   if not missing:
     return frame
-  frame = frame.assign(**{c.name: (pd.Series(ADDED[c.name], frame.index, c.dtype)
-                                   if c.name in ADDED else DERIVED[c.name](frame).astype(c.dtype))
+  frame = frame.assign(**{c.name: (pd.Series(fill[c.name], frame.index, c.dtype)
+                                   if c.name in fill else DERIVED[c.name](frame).astype(c.dtype))
                           for c in missing})
   order = [c.name for c in TRIAL if c.name in frame.columns]
   return frame[order + [c for c in frame.columns if c not in order]]
@@ -132,8 +149,9 @@ def problems(frame: pd.DataFrame) -> list:
   found = []
   have = set(frame.columns)
   diagnostics = names(DIAGNOSTICS)
+  optional = {*ADDED, *DERIVED, *DIAGNOSTICS_ADDED}
   required = [c for c in TRIAL if (c.name not in diagnostics or have & set(diagnostics))
-              and (c.name not in {**ADDED, **DERIVED} or c.name in have)]
+              and (c.name not in optional or c.name in have)]
   missing = [c.name for c in required if c.name not in have]
   known = set(names(TRIAL))
   extra = [name for name in frame.columns if name not in known]

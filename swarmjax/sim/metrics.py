@@ -6,7 +6,7 @@ nest, a link being a lit member that perceives a lit member of its previous colo
 blue, the nest).
 """
 
-from typing import NamedTuple
+from typing import NamedTuple, Optional
 
 import jax
 import jax.numpy as jnp
@@ -63,6 +63,37 @@ def sees_prey(connected, objects: Objects):
   return (connected & objects.seen[:, n + 1]).any()
 
 
+# Positions round the nest at the prey's distance where a prey could lie: ``directions_reached``
+# counts those a connected member came within camera range of.
+N_DIRECTIONS = 36
+
+
+def prey_ring(radius: float, nest_centre):
+  """(N_DIRECTIONS, 2): points ``radius`` from the nest's centre, every 10 degrees from the
+  positive x axis (where the thesis's prey lies)."""
+  angle = jnp.arange(N_DIRECTIONS) * (2 * jnp.pi / N_DIRECTIONS)
+  return nest_centre + radius * jnp.stack([jnp.cos(angle), jnp.sin(angle)], -1)
+
+
+def directions_in_view(connected, centre, ring, params):
+  """(N_DIRECTIONS,) bool: a prey at each point of ``ring`` would lie within the camera's range
+  of some connected member (mask (n,), centres (n, 2)): its rim within ``d_camera`` of the
+  member's centre, occlusion aside."""
+  gap = jnp.linalg.norm(centre[:, None] - ring[None], axis=-1) - params.r_prey
+  return (connected[:, None] & (gap <= params.d_camera)).any(0)
+
+
+def members_needed(prey_distance, params) -> Optional[int]:
+  """The fewest aligned members whose reach (``Params.prey_distance``) spans ``prey_distance``
+  (m; None without a prey): n for the thesis's n-member distances."""
+  if prey_distance is None:
+    return None
+  n = 1
+  while params.prey_distance(n) < prey_distance - 1e-9:
+    n += 1
+  return n
+
+
 def goal_reached(ctrl: Controller, objects: Objects):
   """Some connected chain-member perceives the prey."""
   return sees_prey(connected_members(ctrl, objects), objects)
@@ -81,7 +112,13 @@ class Outcome(NamedTuple):
   (N_STATES,) fraction of robot-time spent in each state; lit_mean, connected_mean: lit and
   connected members, averaged over the steps; link_breaks: times a connected member lost its
   connection while staying lit; transitions (len(Cond),): state changes by the condition that
-  fired them.
+  fired them; chain_length_max: members of the longest connected chain at any step;
+  needed_chain_time: first time (s) a connected chain had the members the prey's distance needs
+  (``members_needed``), the horizon when never (NaN without a prey); chains_mean: chains
+  (``n_chains``) averaged over the steps; chains_started: times a robot took its place as a
+  chain's first member; directions_reached: share of the N_DIRECTIONS points round the nest at
+  the prey's distance that some connected member had within camera range at some step
+  (``directions_in_view``; NaN without a prey).
   """
 
   n_chains: jax.Array
@@ -103,6 +140,11 @@ class Outcome(NamedTuple):
   connected_mean: jax.Array
   link_breaks: jax.Array
   transitions: jax.Array
+  chain_length_max: jax.Array
+  needed_chain_time: jax.Array
+  chains_mean: jax.Array
+  chains_started: jax.Array
+  directions_reached: jax.Array
 
 
 def outcome(end, pose, truth: Objects, n_steps: int, has_prey: bool, nest_centre,
@@ -129,6 +171,8 @@ def outcome(end, pose, truth: Objects, n_steps: int, has_prey: bool, nest_centre
     found, prey_wait = success.astype(jnp.int32), jnp.where(success, completion_time, jnp.nan)
   robot_steps = n_steps * ctrl.state.shape[0]
   lit_members = lit(ctrl)
+  needed_time = jnp.where(end.needed_step >= 0, end.needed_step, n_steps) * t_control
+  no_prey = jnp.asarray(jnp.nan, completion_time.dtype)
   return Outcome(
       n_chains=n_chains(ctrl, truth).astype(jnp.int32),
       max_distance=farthest(connected, pose[:, :2], nest_centre),
@@ -148,4 +192,10 @@ def outcome(end, pose, truth: Objects, n_steps: int, has_prey: bool, nest_centre
       lit_mean=end.lit_steps / n_steps,
       connected_mean=end.connected_steps / n_steps,
       link_breaks=end.link_breaks,
-      transitions=end.transitions)
+      transitions=end.transitions,
+      chain_length_max=end.longest,
+      needed_chain_time=needed_time.astype(completion_time.dtype) if has_prey else no_prey,
+      chains_mean=end.chains_steps / n_steps,
+      chains_started=end.chains_started,
+      directions_reached=end.reached.mean().astype(completion_time.dtype) if has_prey
+      else no_prey)

@@ -65,6 +65,10 @@ class World:
   def n_robots(self) -> int:
     return self.setup.n_robots
 
+  def members_needed(self) -> Optional[int]:
+    """The fewest aligned members that span the prey's distance (None without a prey)."""
+    return metrics.members_needed(self.setup.prey_distance, self.params)
+
   def palette(self) -> np.ndarray:
     """(N_COLOURS,) bool: the colours that can be perceived in this world."""
     colours = [Colour.EXPLORER, Colour.BLUE, Colour.GREEN, Colour.RED, Colour.NEST]
@@ -105,7 +109,10 @@ class Carry(NamedTuple):
   ``Setup.dynamic_prey``); success_step: first step a connected member saw the
   prey (-1 none); min_gap: smallest body gap so far (m); nan: a NaN appeared; connected (n,):
   connected members at the previous step; tallies of the diagnostics (see metrics.Outcome):
-  state_steps (N_STATES,), lit_steps, connected_steps, link_breaks, transitions (len(Cond),).
+  state_steps (N_STATES,), lit_steps, connected_steps, link_breaks, transitions (len(Cond),),
+  longest (the longest connected chain so far), needed_step (first step a connected chain had
+  the members the prey needs, -1 none), chains_steps, chains_started and reached
+  (metrics.N_DIRECTIONS,) bool.
   """
 
   data: object
@@ -121,6 +128,11 @@ class Carry(NamedTuple):
   connected_steps: jax.Array
   link_breaks: jax.Array
   transitions: jax.Array
+  longest: jax.Array
+  needed_step: jax.Array
+  chains_steps: jax.Array
+  chains_started: jax.Array
+  reached: jax.Array
 
 
 def place_robots(key, w: World):
@@ -245,7 +257,26 @@ def initial_carry(mjx_model, pose0, ctrl0, obstacles=None, prey_state=None) -> C
                min_gap=jnp.asarray(jnp.inf, pose0.dtype), nan=jnp.asarray(False),
                connected=jnp.zeros(n, bool), state_steps=jnp.zeros(N_STATES, jnp.int32),
                lit_steps=zero, connected_steps=zero, link_breaks=zero,
-               transitions=jnp.zeros(len(Cond), jnp.int32))
+               transitions=jnp.zeros(len(Cond), jnp.int32), longest=zero,
+               needed_step=jnp.asarray(-1, jnp.int32), chains_steps=zero, chains_started=zero,
+               reached=jnp.zeros(metrics.N_DIRECTIONS, bool))
+
+
+def chain_tallies(carry: Carry, ctrl: Controller, truth: Objects, pose, t, w: World) -> tuple:
+  """The chain diagnostics of ``carry`` updated with step ``t``'s view (the controller, its
+  noise-free perception and the poses before the step acts): (connected (n,), fields)."""
+  depth = metrics.chain_depth(ctrl, truth)
+  longest = depth.max()
+  needed = w.members_needed()
+  needed_step = carry.needed_step
+  reached = carry.reached
+  if needed is not None:
+    needed_step = jnp.where((needed_step < 0) & (longest >= needed), t, needed_step)
+    ring = metrics.prey_ring(prey_radius(w), jnp.asarray(world.nest_position(), pose.dtype))
+    reached = reached | metrics.directions_in_view(depth > 0, pose[:, :2], ring, w.params)
+  return depth > 0, dict(longest=jnp.maximum(carry.longest, longest), needed_step=needed_step,
+                         reached=reached,
+                         chains_steps=carry.chains_steps + metrics.n_chains(ctrl, truth))
 
 
 def step(carry: Carry, t, mjx_model, run_key, knobs: Knobs, w: World, record: bool,
@@ -258,7 +289,7 @@ def step(carry: Carry, t, mjx_model, run_key, knobs: Knobs, w: World, record: bo
   dynamic = w.setup.dynamic_prey
   scene = make_scene(pose, ctrl, w, carry.obstacles, carry.prey if dynamic else None)
   truth = observe(pose, scene, w)
-  connected = metrics.connected_members(ctrl, truth)
+  connected, tallies = chain_tallies(carry, ctrl, truth, pose, t, w)
   prey_state = carry.prey
   if w.setup.has_prey:
     sees = metrics.sees_prey(connected, truth)
@@ -280,6 +311,7 @@ def step(carry: Carry, t, mjx_model, run_key, knobs: Knobs, w: World, record: bo
   is_lit = lit(ctrl)
   changed = (new_ctrl.state != ctrl.state) | (new_ctrl.positioned != ctrl.positioned)
   fired_cond = jnp.where(changed & (rows >= 0), jnp.asarray(TABLE_COND)[rows], -1)
+  heads = new_ctrl.positioned & ~ctrl.positioned & (new_ctrl.anchor == w.n_robots)
   new = Carry(
       data=data, ctrl=new_ctrl, obstacles=carry.obstacles, prey=prey_state,
       success_step=success_step,
@@ -288,7 +320,8 @@ def step(carry: Carry, t, mjx_model, run_key, knobs: Knobs, w: World, record: bo
       lit_steps=carry.lit_steps + is_lit.sum(),
       connected_steps=carry.connected_steps + connected.sum(),
       link_breaks=carry.link_breaks + (carry.connected & ~connected & is_lit).sum(),
-      transitions=carry.transitions + (fired_cond[:, None] == jnp.arange(len(Cond))).sum(0))
+      transitions=carry.transitions + (fired_cond[:, None] == jnp.arange(len(Cond))).sum(0),
+      chains_started=carry.chains_started + heads.sum(), **tallies)
   shown = jnp.where(scene.present[w.n_robots + 1], scene.centre[w.n_robots + 1], jnp.nan)
   trace = Trace(pose=pose, ctrl=ctrl, row=rows, wheels=wheels, min_gap=gap,
                 seen=truth.seen, connected=connected, prey=shown) if record else None
@@ -351,6 +384,8 @@ def finish(carry: Carry, placement_failed, w: World, n_steps: int):
   dynamic = w.setup.dynamic_prey
   truth = observe(pose, make_scene(pose, carry.ctrl, w, carry.obstacles,
                                    carry.prey if dynamic else None), w)
+  tallies = chain_tallies(carry, carry.ctrl, truth, pose, n_steps, w)[1]
+  carry = carry._replace(**{k: v for k, v in tallies.items() if k != "chains_steps"})
   nest_centre = jnp.asarray(world.nest_position(), pose.dtype)
   return metrics.outcome(carry, pose, truth, n_steps, w.setup.has_prey, nest_centre,
                          placement_failed, w.params.t_control, dynamic)
