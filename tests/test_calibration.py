@@ -196,6 +196,13 @@ def test_goal_table_reports_the_best_cell_the_held_out_best_and_the_grid_mean():
   assert row.grid_mean == 5 / 64
   # chosen on the even seeds (the lucky cell), read on the odd ones: it never succeeds there
   assert row.held_out == 0.0 and row.held_out_n == 2
+  assert "best_directions" not in row  # trials without the chains' diagnostics
+  reached = trials.assign(directions_reached=np.where(trials.success, 1 / 36, 2 / 36),
+                          needed_chain_s=np.where(trials.seed == 0, 1000.0, 40.0))
+  row = cal.goal_table(reached, horizon=1000.0).iloc[0]
+  # the best cell (0.02, 0.2): three seeds found the prey (1/36 each), seed 0 reached 2/36 and
+  # never had the needed chain
+  assert math.isclose(row.best_directions, (3 / 36 + 2 / 36) / 4) and row.best_needed == 0.75
 
 
 def test_a_folder_recorded_before_a_physics_or_model_field_existed_is_claimed_as_it_ran(

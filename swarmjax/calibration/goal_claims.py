@@ -31,19 +31,11 @@ ABOUT = 0.10
 SIGMAS = 2.0
 
 
-# The chains' diagnostics a goal cell reports the mean of, where its trials carry them.
-CELL_DIAGNOSTICS = ("directions_reached", "needed_chain_s", "chain_length_max", "chains_mean",
-                    "chains_started")
-
-
 def goal_cells(trials: pd.DataFrame) -> pd.DataFrame:
-  """Per (variant, strategy, prey label, pair): success rate, trials and binomial SE, and the
-  means of the CELL_DIAGNOSTICS the trials carry."""
+  """Per (variant, strategy, prey label, pair): success rate, trials and binomial SE."""
   keys = ["variant", "strategy", "prey_distance_cm", "p_expl_chain", "p_chain_expl"]
-  g = trials.groupby(keys)
-  cells = pd.DataFrame({"success": g["success"].mean(), "n": g.size()})
-  extra = [c for c in CELL_DIAGNOSTICS if c in trials.columns]
-  cells = cells.join(g[extra].mean()).reset_index()
+  g = trials.groupby(keys)["success"]
+  cells = pd.DataFrame({"success": g.mean(), "n": g.size()}).reset_index()
   return cells.assign(se=(cells.success * (1 - cells.success) / cells.n) ** 0.5)
 
 

@@ -18,10 +18,12 @@ from swarmjax.sim.model import STRATEGIES
 from swarmjax.sim.physics import MAX_OVERLAP_M
 
 
-def goal_table(trials: pd.DataFrame) -> pd.DataFrame:
+def goal_table(trials: pd.DataFrame, horizon=None) -> pd.DataFrame:
   """Per variant and goal setup: the success rate of the best cell with its binomial SE (biased
-  upwards by the choice), the best cell chosen on the even seeds and read on the odd ones, and
-  the mean over the cells. Rows in the order of STRATEGIES, then of the
+  upwards by the choice), the best cell chosen on the even seeds and read on the odd ones, the
+  mean over the cells, and where the trials carry the chains' diagnostics, at the best cell the
+  mean share of directions reached and the share of trials whose chain had the members the
+  prey's distance needs before the ``horizon`` (s) (best_directions, best_needed). Rows in the order of STRATEGIES, then of the
   variants as they first appear (the same whether the trials come from a run or from chunks)."""
   rows = []
   order = trials.strategy.map(STRATEGIES.index)
@@ -35,12 +37,19 @@ def goal_table(trials: pd.DataFrame) -> pd.DataFrame:
     chosen = even.idxmax()
     odd = sub[(sub.seed % 2 == 1) & (sub.p_expl_chain == chosen[0])
               & (sub.p_chain_expl == chosen[1])]["success"]
+    at_best = sub[(sub.p_expl_chain == best[0]) & (sub.p_chain_expl == best[1])]
+    why = {}
+    if (horizon is not None and "directions_reached" in sub
+        and at_best["directions_reached"].notna().all()):
+      why = {"best_directions": at_best["directions_reached"].mean(),
+             "best_needed": (at_best["needed_chain_s"] < horizon).mean()}
     rows.append({"variant": variant, "strategy": strategy, "prey_distance_cm": label,
                  "best": p, "best_se": math.sqrt(p * (1 - p) / n),
                  "best_pair": tuple(float(x) for x in best),
                  "held_out": odd.mean(), "held_out_n": len(odd), "grid_mean": sub.success.mean(),
-                 "seeds": sub.seed.nunique()})
+                 "seeds": sub.seed.nunique(), **why})
   return pd.DataFrame(rows)
+
 
 
 def write_goal_outputs(out_dir: str, trials: pd.DataFrame, seconds: float) -> str:
@@ -48,7 +57,7 @@ def write_goal_outputs(out_dir: str, trials: pd.DataFrame, seconds: float) -> st
   goal-score.png and its table in goal.md) of goal-search trials of ``seconds`` each, in
   ``out_dir``; returns goal.md's text."""
   card = ", ".join(sorted(set(trials["device"])))
-  table = goal_table(trials)
+  table = goal_table(trials, seconds)
   table.to_csv(os.path.join(out_dir, "goal.csv"), index=False)
   scores = score_goal_all(trials)
   scores.to_csv(os.path.join(out_dir, "goal-score.csv"), index=False)
@@ -78,6 +87,19 @@ def write_goal_outputs(out_dir: str, trials: pd.DataFrame, seconds: float) -> st
       cells.append("-" if r.empty else (f"{r.best.iloc[0]:.0%} +- {r.best_se.iloc[0]:.0%} / "
                                         f"{r.held_out.iloc[0]:.0%} / {r.grid_mean.iloc[0]:.0%}"))
     lines.append(f"| {variant} | " + " | ".join(cells) + " |")
+  if "best_directions" in table:
+    lines += ["", "Why the best cell's trials end as they do (docs/model.md, \"Diagnostics\"): the "
+              "mean share of the 36 directions round the nest that its chains reached / the share "
+              "of its trials with a chain of the members the prey's distance needs:", "",
+              "| variant | " + " | ".join(f"{s} {d} cm" for s, d in setups) + " |",
+              "|---|" + "---|" * len(setups)]
+    for variant, sub in table.groupby("variant", sort=False):
+      cells = []
+      for strategy, label in setups:
+        r = sub[(sub.strategy == strategy) & (sub.prey_distance_cm == label)]
+        cells.append("-" if r.empty or pd.isna(r.best_directions.iloc[0]) else
+                     f"{r.best_directions.iloc[0]:.0%} / {r.best_needed.iloc[0]:.0%}")
+      lines.append(f"| {variant} | " + " | ".join(cells) + " |")
   text = "\n".join(lines) + "\n"
   write_text(text, os.path.join(out_dir, "goal.md"))
   score_figure(scores.assign(claim=scores.claim + " " + scores.item),

@@ -98,7 +98,8 @@ def run_goal_cells(config: CalibrationConfig, out_dir: str, seeds: tuple, chunk=
                    progress: bool = True, batch=None) -> pd.DataFrame:
   """Goal search (GOAL_SETUPS on the config's grid, ``seeds``) for every variant of ``config``, one
   task per parameter group and setup, resumable from ``out_dir/goal-chunks``. Returns one row per
-  trial: variant, strategy, prey label, pair, seed, success, completion time, nan, device.
+  trial: variant, strategy, prey label, pair, seed, success, completion time, nan, device and
+  two of the chains' diagnostics (directions_reached, needed_chain_s).
   ``out_dir/goal.json`` records what the chunks hold (a folder holding other ones is refused)."""
   os.makedirs(os.path.join(out_dir, "goal-chunks"), exist_ok=True)
   recorded = config.to_json()
@@ -117,7 +118,9 @@ def run_goal_cells(config: CalibrationConfig, out_dir: str, seeds: tuple, chunk=
       def frame(part, outcome):
         return part.reset_index(drop=True).assign(
             success=np.asarray(outcome.success).astype(bool),
-            completion_time_s=outcome.completion_time, nan=outcome.nan, device=device)
+            completion_time_s=outcome.completion_time, nan=outcome.nan, device=device,
+            directions_reached=outcome.directions_reached,
+            needed_chain_s=outcome.needed_chain_time)
 
       setup = Setup(GOAL_ROBOTS, None, params.prey_distance_for_label(label))
       tasks.append(Task(f"g{g}-{strategy}-d{label}", setup, params, rows,
