@@ -23,8 +23,9 @@ def goal_table(trials: pd.DataFrame, horizon=None) -> pd.DataFrame:
   upwards by the choice), the best cell chosen on the even seeds and read on the odd ones, the
   mean over the cells, and where the trials carry the chains' diagnostics, at the best cell the
   mean share of directions reached and the share of trials whose chain had the members the
-  prey's distance needs before the ``horizon`` (s) (best_directions, best_needed). Rows in the order of STRATEGIES, then of the
-  variants as they first appear (the same whether the trials come from a run or from chunks)."""
+  prey's distance needs before the ``horizon`` (s) (best_directions, best_needed). Rows in the
+  order of STRATEGIES, then of the variants as they first appear (the same whether the trials
+  come from a run or from chunks)."""
   rows = []
   order = trials.strategy.map(STRATEGIES.index)
   trials = trials.iloc[np.argsort(order.to_numpy(), kind="stable")]
