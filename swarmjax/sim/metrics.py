@@ -79,8 +79,8 @@ def directions_in_view(connected, centre, ring, params):
   """(N_DIRECTIONS,) bool: a prey at each point of ``ring`` would lie within the camera's range
   of some connected member (mask (n,), centres (n, 2)): its rim within ``d_camera`` of the
   member's centre, occlusion aside."""
-  gap = jnp.linalg.norm(centre[:, None] - ring[None], axis=-1) - params.r_prey
-  return (connected[:, None] & (gap <= params.d_camera)).any(0)
+  d2 = jnp.sum((centre[:, None] - ring[None]) ** 2, axis=-1)
+  return (connected[:, None] & (d2 <= (params.d_camera + params.r_prey) ** 2)).any(0)
 
 
 def members_needed(prey_distance, params) -> Optional[int]:
