@@ -42,6 +42,22 @@ def test_tables_from_before_the_diagnostics_pass_without_them():
   assert schema.problems(frame) == []
 
 
+def test_tables_from_before_the_chains_diagnostics_read_them_empty_as_a_group():
+  older = pd.read_parquet(TABLE).drop(columns=sorted(schema.DIAGNOSTICS_ADDED))
+  assert schema.problems(older) == []
+  frame = schema.with_added(older)
+  assert list(frame.columns) == schema.names(schema.TRIAL)
+  for name in schema.DIAGNOSTICS_ADDED:
+    assert frame[name].isna().all() and str(frame[name].dtype) == "float32", name
+  # one of them without the others is a broken table, not an older one
+  assert schema.problems(older.assign(chains_mean=1.0).astype({"chains_mean": "float32"})) == [
+      "columns missing: " + ", ".join(c for c in schema.names(schema.TRIAL)
+                                      if c in schema.DIAGNOSTICS_ADDED and c != "chains_mean")]
+  # a table without any diagnostics gains none
+  bare = pd.read_parquet(TABLE).drop(columns=schema.names(schema.DIAGNOSTICS))
+  assert not set(schema.with_added(bare).columns) & schema.DIAGNOSTICS_ADDED
+
+
 def test_check_reports_a_column_of_the_wrong_dtype(tmp_path):
   out = tmp_path / "sweep"
   shutil.copytree(SMOKE, out)

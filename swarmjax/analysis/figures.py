@@ -369,21 +369,28 @@ def _shared_scale(trials: pd.DataFrame, metric: str) -> tuple:
 # share of each kind at a setup's held-out pair, drawn bottom to top.
 OUTCOME_KINDS = (
     ("found", "found the prey", "tab:green"),
-    ("elsewhere", "failed: a chain reached the prey's distance elsewhere", "tab:orange"),
+    ("elsewhere", "failed: a chain reached the prey's distance, not the prey", "tab:orange"),
     ("bent", "failed: a chain had the members, never the distance", "tab:purple"),
     ("short", "failed: no chain ever had the members", "0.55"),
 )
 
 
+def needed_in_time(trials: pd.DataFrame, horizon=None):
+  """(trials,) bool: a chain had the members the prey's distance needs before the horizon (the
+  trials' own, ``horizon_of``, where not given); the float32 column is compared with a margin of
+  half a control step's rounding (1e-4 of the horizon)."""
+  horizon = horizon_of(trials) if horizon is None else horizon
+  return (trials["needed_chain_s"] < horizon * (1 - 1e-4)).to_numpy()
+
+
 def outcome_kinds(trials: pd.DataFrame) -> pd.Series:
   """Each trial's OUTCOME_KINDS name: found; else a connected member came within camera range of
-  a point at the prey's distance (``directions_reached`` > 0: the chains pointed elsewhere);
-  else a chain had the members the distance needs (``needed_chain_s`` before the horizon) but
-  never reached it; else no chain ever had them."""
-  horizon = horizon_of(trials)
+  a point at the prey's distance (``directions_reached`` > 0: the chains pointed elsewhere, or
+  at the prey with it hidden); else a chain had the members the distance needs
+  (``needed_chain_s`` before the horizon) but never reached it; else no chain ever had them."""
   kind = np.where(trials["success"], "found",
                   np.where(trials["directions_reached"] > 0, "elsewhere",
-                           np.where(trials["needed_chain_s"] < horizon, "bent", "short")))
+                           np.where(needed_in_time(trials), "bent", "short")))
   return pd.Series(kind, trials.index)
 
 
@@ -391,9 +398,12 @@ def why_figure(sub: pd.DataFrame, path):
   """Goal search: how the trials at each setup's held-out pair (chosen on the even seeds, drawn
   from the odd ones) end (OUTCOME_KINDS, stacked shares), one panel per strategy, a bar per prey
   distance, with the mean share of the 36 directions round the nest that the chains reached
-  (``directions_reached``). Needs the chains' diagnostics; returns False without drawing for
-  tables older than them."""
-  if "directions_reached" not in sub or sub["directions_reached"].isna().all():
+  (``directions_reached``). Draws the trials that carry the chains' diagnostics; returns False
+  without drawing where none does (tables older than them)."""
+  if "directions_reached" not in sub:
+    return False
+  sub = sub[sub["directions_reached"].notna()]
+  if sub.empty:
     return False
   import matplotlib.pyplot as plt
   strategies = [s for s in STRATEGIES if s in set(sub["strategy"])]
@@ -401,6 +411,7 @@ def why_figure(sub: pd.DataFrame, path):
   fig, axes = plt.subplots(1, len(strategies),
                            figsize=(max(3.3 * len(strategies) + 0.9, 6.5), 4.6),
                            squeeze=False, sharey=True, layout="constrained")
+  labelled = set()  # each kind's label once, on the first bar drawn
   for ax, strategy in zip(axes[0], strategies):
     ring = []
     for i, distance in enumerate(distances):
@@ -414,7 +425,8 @@ def why_figure(sub: pd.DataFrame, path):
       for name, label, colour in OUTCOME_KINDS:
         share = float(shares.get(name, 0.0))
         ax.bar(i, share, bottom=bottom, color=colour, width=0.7,
-               label=label if i == 0 else None)
+               label=None if label in labelled else label)
+        labelled.add(label)
         bottom += share
       ring.append(float(held_out["directions_reached"].mean()))
     ax.plot(range(len(distances)), ring, color="k", marker="o", ms=4, lw=1,
@@ -428,8 +440,12 @@ def why_figure(sub: pd.DataFrame, path):
     ax.tick_params(labelsize=TICK_FONT)
     ax.grid(alpha=0.3, axis="y")
   axes[0][0].set_ylabel("share of the held-out trials", fontsize=8)
-  handles, labels = axes[0][0].get_legend_handles_labels()
-  fig.legend(handles, labels, loc="outside lower center", ncol=2, fontsize=7)
+  entries = {}  # label -> its first handle, over the panels
+  for ax in axes[0]:
+    for handle, label in zip(*ax.get_legend_handles_labels()):
+      entries.setdefault(label, handle)
+  fig.legend(list(entries.values()), list(entries), loc="outside lower center", ncol=2,
+             fontsize=7)
   n = len(split_half_best(sub[sub["setup_id"] == sub["setup_id"].iloc[0]])[1])
   suptitle(fig, "goal search: how the trials end at each setup's best pair (chosen on the even "
            f"seeds, drawn from the {n} odd ones); line: the share of 36 directions round the nest "

@@ -23,7 +23,8 @@ def goal_table(trials: pd.DataFrame, horizon=None) -> pd.DataFrame:
   upwards by the choice), the best cell chosen on the even seeds and read on the odd ones, the
   mean over the cells, and where the trials carry the chains' diagnostics, at the best cell the
   mean share of directions reached and the share of trials whose chain had the members the
-  prey's distance needs before the ``horizon`` (s) (best_directions, best_needed). Rows in the
+  prey's distance needs before the ``horizon`` (s; the float32 column compared with a margin of
+  1e-4 of it) (best_directions, best_needed). Rows in the
   order of STRATEGIES, then of the variants as they first appear (the same whether the trials
   come from a run or from chunks)."""
   rows = []
@@ -43,14 +44,13 @@ def goal_table(trials: pd.DataFrame, horizon=None) -> pd.DataFrame:
     if (horizon is not None and "directions_reached" in sub
         and at_best["directions_reached"].notna().all()):
       why = {"best_directions": at_best["directions_reached"].mean(),
-             "best_needed": (at_best["needed_chain_s"] < horizon).mean()}
+             "best_needed": (at_best["needed_chain_s"] < horizon * (1 - 1e-4)).mean()}
     rows.append({"variant": variant, "strategy": strategy, "prey_distance_cm": label,
                  "best": p, "best_se": math.sqrt(p * (1 - p) / n),
                  "best_pair": tuple(float(x) for x in best),
                  "held_out": odd.mean(), "held_out_n": len(odd), "grid_mean": sub.success.mean(),
                  "seeds": sub.seed.nunique(), **why})
   return pd.DataFrame(rows)
-
 
 
 def write_goal_outputs(out_dir: str, trials: pd.DataFrame, seconds: float) -> str:

@@ -13,7 +13,7 @@ from swarmjax.checks import require
 from swarmjax.runs.chunks import Segmented
 from swarmjax.runs.design import SEGMENT_STEPS, SweepConfig
 from swarmjax.runs.frames import outcome_frame
-from swarmjax.runs.schema import DIAGNOSTICS_ADDED, read_table
+from swarmjax.runs.schema import DIAGNOSTICS_ADDED, with_added
 from swarmjax.runs.storage import read_metadata, recorded_metadata
 from swarmjax.sim.batch import compiled_batch, compiled_segments, validate_batch
 from swarmjax.sim.knobs import knobs
@@ -30,7 +30,8 @@ def recorded_trial(out_dir: str, setup_id: str, p_expl_chain: float, p_chain_exp
           f"{', '.join(specs)}")
   path = os.path.join(out_dir, f"{setup_id}.parquet")
   require(os.path.exists(path), f"{path} is not written yet (the setup is unfinished)")
-  table, meta = read_table(path), read_metadata(path)
+  raw, meta = pd.read_parquet(path), read_metadata(path)
+  table = with_added(raw)
   hit = np.flatnonzero(np.isclose(table.p_expl_chain, p_expl_chain, rtol=1e-9, atol=0)
                        & np.isclose(table.p_chain_expl, p_chain_expl, rtol=1e-9, atol=0)
                        & (table.seed == seed))
@@ -38,12 +39,15 @@ def recorded_trial(out_dir: str, setup_id: str, p_expl_chain: float, p_chain_exp
           f"{p_chain_expl:g}, seed {seed}")
   batches = meta.get("chunk_batches")
   batch = meta.get("batch") or (batches[hit[0] // meta["chunk"]] if batches else None)
-  return config, specs[setup_id], table.iloc[hit[0]], batch
+  # a diagnostic the table predates is not compared: it reads empty, the replay computes it
+  predated = [c for c in DIAGNOSTICS_ADDED if c not in raw.columns]
+  return config, specs[setup_id], table.iloc[hit[0]].drop(labels=predated), batch
 
 
 def replay(out_dir: str, setup_id: str, p_expl_chain: float, p_chain_expl: float, seed: int,
            batch=None, record: bool = False) -> tuple:
-  """(recorded row, replayed row, trace of the trial or None, batch size used). ``batch``: the
+  """(recorded row, replayed row (the recorded row's columns), trace of the trial or None, batch
+  size used). ``batch``: the
   size to run at where the table does not record it (tables written before batches were fixed
   cannot be replayed to the bit)."""
   config, spec, row, recorded_batch = recorded_trial(out_dir, setup_id, p_expl_chain,
@@ -63,7 +67,7 @@ def replay(out_dir: str, setup_id: str, p_expl_chain: float, p_chain_expl: float
   outcome = jax.tree_util.tree_map(lambda x: np.asarray(x)[:1], outcome)
   again = outcome_frame(setup, [row.seed], [row.p_expl_chain], [row.p_chain_expl], outcome,
                         prey_label_cm=spec.prey_label_cm, experiment=spec.experiment,
-                        failure_rate=spec.failure_rate).iloc[0]
+                        failure_rate=spec.failure_rate).iloc[0][row.index]
   trace = None
   if record:
     mjx_model, traced = compiled_batch(setup, config.params, config.physics, config.steps,
@@ -75,13 +79,11 @@ def replay(out_dir: str, setup_id: str, p_expl_chain: float, p_chain_expl: float
 
 
 def differences(recorded: pd.Series, again: pd.Series) -> list:
-  """(column, recorded, replayed) for every column where the two rows differ (NaN equals NaN;
-  a diagnostic the table predates, read empty, is not compared)."""
+  """(column, recorded, replayed) for every column where the two rows differ (NaN equals NaN)."""
   out = []
   for column in recorded.index:
     a, b = recorded[column], again[column]
-    same = (bool(a == b) or bool(pd.isna(a) and pd.isna(b))
-            or (column in DIAGNOSTICS_ADDED and bool(pd.isna(a))))
+    same = bool(a == b) or bool(pd.isna(a) and pd.isna(b))
     if not same:
       out.append((column, a, b))
   return out

@@ -70,7 +70,7 @@ CHAIN_DIAGNOSTICS = (
     Column("chain_length_max", "float32", "", "members of the longest connected chain at any step"),
     Column("needed_chain_s", "float32", "s",
            "first time a connected chain had the members the prey's distance needs; the horizon "
-           "when never; empty without a prey"),
+           "when not before the end; empty without a prey"),
     Column("chains_mean", "float32", "", "chains (as n_chains), averaged over the steps"),
     Column("chains_started", "float32", "", "times a robot took its place as a first member"),
     Column("directions_reached", "float32", "",
@@ -124,7 +124,8 @@ def _dtype_is(series: pd.Series, dtype: str) -> bool:
 
 def with_added(frame: pd.DataFrame) -> pd.DataFrame:
   """A table read back from disk with the ``ADDED`` and ``DERIVED`` columns it predates filled
-  in, in their places (a table written before robot failures ran without any)."""
+  in, and where it has the other diagnostics the DIAGNOSTICS_ADDED, empty, in their places (a
+  table written before robot failures ran without any)."""
   fill = {**ADDED, **({name: float("nan") for name in DIAGNOSTICS_ADDED}
                       if "link_breaks" in frame.columns else {})}
   missing = [c for c in TRIAL if c.name in {**fill, **DERIVED} and c.name not in frame.columns]
@@ -145,11 +146,12 @@ def read_table(path: str) -> pd.DataFrame:
 def problems(frame: pd.DataFrame) -> list:
   """What in a trial table read back from disk departs from the schema (list of strings). The
   diagnostics are all there or all absent: tables written before they existed (results/sweep-v1)
-  lack them; an ``ADDED`` or ``DERIVED`` column may be absent (a table older than it)."""
+  lack them; so are the DIAGNOSTICS_ADDED among themselves (a table may predate them alone); an
+  ``ADDED`` or ``DERIVED`` column may be absent (a table older than it)."""
   found = []
   have = set(frame.columns)
   diagnostics = names(DIAGNOSTICS)
-  optional = {*ADDED, *DERIVED, *DIAGNOSTICS_ADDED}
+  optional = {*ADDED, *DERIVED} | (set() if have & DIAGNOSTICS_ADDED else DIAGNOSTICS_ADDED)
   required = [c for c in TRIAL if (c.name not in diagnostics or have & set(diagnostics))
               and (c.name not in optional or c.name in have)]
   missing = [c.name for c in required if c.name not in have]

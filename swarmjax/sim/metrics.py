@@ -84,12 +84,15 @@ def directions_in_view(connected, centre, ring, params):
 
 
 def members_needed(prey_distance, params) -> Optional[int]:
-  """The fewest aligned members whose reach (``Params.prey_distance``) spans ``prey_distance``
-  (m; None without a prey): n for the thesis's n-member distances."""
+  """The fewest aligned members whose reach from the nest's rim, n d_chain + (n - 1) r_sbot +
+  d_camera, spans ``prey_distance`` (m, as ``Params.prey_distance_between`` measures it; None
+  without a prey) to the prey's rim: n for the thesis's n-member distances between rims."""
   if prey_distance is None:
     return None
+  span = prey_distance - (params.r_nest + params.r_prey
+                          if params.prey_distance_between == "centres" else 0.0)
   n = 1
-  while params.prey_distance(n) < prey_distance - 1e-9:
+  while n * params.d_chain + (n - 1) * params.r_sbot + params.d_camera < span - 1e-9:
     n += 1
   return n
 
@@ -114,8 +117,8 @@ class Outcome(NamedTuple):
   connection while staying lit; transitions (len(Cond),): state changes by the condition that
   fired them; chain_length_max: members of the longest connected chain at any step;
   needed_chain_time: first time (s) a connected chain had the members the prey's distance needs
-  (``members_needed``), the horizon when never (NaN without a prey); chains_mean: chains
-  (``n_chains``) averaged over the steps; chains_started: times a robot took its place as a
+  (``members_needed``), the horizon when not before the end (NaN without a prey); chains_mean:
+  chains (``n_chains``) averaged over the steps; chains_started: times a robot took its place as a
   chain's first member; directions_reached: share of the N_DIRECTIONS points round the nest at
   the prey's distance that some connected member had within camera range at some step
   (``directions_in_view``; NaN without a prey).

@@ -30,7 +30,7 @@ LEAVE_RULES = (
 # neighbourhood") counts the robots with their LEDs off that a tail perceives...
 LEAVE_NEIGHBOURHOOD = (
     "camera",  # ...anywhere in view (within d_camera)
-    "d_chain",  # ...nearer than d_chain (perceived): nearer than its own chain's members stand
+    "d_chain",  # ...at most d_chain away (perceived): no farther than its chain's members stand
     "proximity",  # ...within its proximity sensors' reach (perceived distance at most r_sbot +
     # proximity_range): an explorer circling it at d_expl, not one passing at a chain's distance
 )

@@ -384,8 +384,10 @@ def finish(carry: Carry, placement_failed, w: World, n_steps: int):
   dynamic = w.setup.dynamic_prey
   truth = observe(pose, make_scene(pose, carry.ctrl, w, carry.obstacles,
                                    carry.prey if dynamic else None), w)
+  # The final state counts as success does, for the longest chain and the directions; the
+  # needed chain's time keeps the horizon for "not before the end".
   tallies = chain_tallies(carry, carry.ctrl, truth, pose, n_steps, w)[1]
-  carry = carry._replace(**{k: v for k, v in tallies.items() if k != "chains_steps"})
+  carry = carry._replace(longest=tallies["longest"], reached=tallies["reached"])
   nest_centre = jnp.asarray(world.nest_position(), pose.dtype)
   return metrics.outcome(carry, pose, truth, n_steps, w.setup.has_prey, nest_centre,
                          placement_failed, w.params.t_control, dynamic)
