@@ -36,6 +36,7 @@ from swarmjax.analysis.survival import (
   trial_survival,
 )
 from swarmjax.runs.design import EXPERIMENTS
+from swarmjax.runs.schema import needed_in_time
 from swarmjax.sim.model import STRATEGIES
 
 MAX_PANELS = 6  # an overview of more panels is drawn as one figure per strategy
@@ -375,14 +376,6 @@ OUTCOME_KINDS = (
 )
 
 
-def needed_in_time(trials: pd.DataFrame, horizon=None):
-  """(trials,) bool: a chain had the members the prey's distance needs before the horizon (the
-  trials' own, ``horizon_of``, where not given); the float32 column is compared with a margin of
-  half a control step's rounding (1e-4 of the horizon)."""
-  horizon = horizon_of(trials) if horizon is None else horizon
-  return (trials["needed_chain_s"] < horizon * (1 - 1e-4)).to_numpy()
-
-
 def outcome_kinds(trials: pd.DataFrame) -> pd.Series:
   """Each trial's OUTCOME_KINDS name: found; else a connected member came within camera range of
   a point at the prey's distance (``directions_reached`` > 0: the chains pointed elsewhere, or
@@ -390,7 +383,8 @@ def outcome_kinds(trials: pd.DataFrame) -> pd.Series:
   (``needed_chain_s`` before the horizon) but never reached it; else no chain ever had them."""
   kind = np.where(trials["success"], "found",
                   np.where(trials["directions_reached"] > 0, "elsewhere",
-                           np.where(needed_in_time(trials), "bent", "short")))
+                           np.where(needed_in_time(trials["needed_chain_s"],
+                                                   horizon_of(trials)), "bent", "short")))
   return pd.Series(kind, trials.index)
 
 

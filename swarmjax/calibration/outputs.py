@@ -13,6 +13,7 @@ from swarmjax.calibration.goal_claims import score_goal_all
 from swarmjax.calibration.scenes import scenes
 from swarmjax.checks import require
 from swarmjax.runs.design import SweepConfig
+from swarmjax.runs.schema import needed_in_time
 from swarmjax.runs.storage import read_metadata, read_trials, recorded_metadata, write_text
 from swarmjax.sim.model import STRATEGIES
 from swarmjax.sim.physics import MAX_OVERLAP_M
@@ -23,10 +24,9 @@ def goal_table(trials: pd.DataFrame, horizon=None) -> pd.DataFrame:
   upwards by the choice), the best cell chosen on the even seeds and read on the odd ones, the
   mean over the cells, and where the trials carry the chains' diagnostics, at the best cell the
   mean share of directions reached and the share of trials whose chain had the members the
-  prey's distance needs before the ``horizon`` (s; the float32 column compared with a margin of
-  1e-4 of it) (best_directions, best_needed). Rows in the
-  order of STRATEGIES, then of the variants as they first appear (the same whether the trials
-  come from a run or from chunks)."""
+  prey's distance needs before the ``horizon`` (s; ``schema.needed_in_time``) (best_directions,
+  best_needed). Rows in the order of STRATEGIES, then of the variants as they first appear (the
+  same whether the trials come from a run or from chunks)."""
   rows = []
   order = trials.strategy.map(STRATEGIES.index)
   trials = trials.iloc[np.argsort(order.to_numpy(), kind="stable")]
@@ -44,13 +44,25 @@ def goal_table(trials: pd.DataFrame, horizon=None) -> pd.DataFrame:
     if (horizon is not None and "directions_reached" in sub
         and at_best["directions_reached"].notna().all()):
       why = {"best_directions": at_best["directions_reached"].mean(),
-             "best_needed": (at_best["needed_chain_s"] < horizon * (1 - 1e-4)).mean()}
+             "best_needed": needed_in_time(at_best["needed_chain_s"], horizon).mean()}
     rows.append({"variant": variant, "strategy": strategy, "prey_distance_cm": label,
                  "best": p, "best_se": math.sqrt(p * (1 - p) / n),
                  "best_pair": tuple(float(x) for x in best),
                  "held_out": odd.mean(), "held_out_n": len(odd), "grid_mean": sub.success.mean(),
                  "seeds": sub.seed.nunique(), **why})
   return pd.DataFrame(rows)
+
+
+def _setup_markdown(table: pd.DataFrame, setups: list, cell) -> list:
+  """Markdown lines of a variants x goal setups table of ``goal_table`` rows, ``cell`` (a row ->
+  text) in each (strategy, prey label) of ``setups``, "-" where a variant has none."""
+  lines = ["| variant | " + " | ".join(f"{s} {d} cm" for s, d in setups) + " |",
+           "|---|" + "---|" * len(setups)]
+  for variant, sub in table.groupby("variant", sort=False):
+    rows = [sub[(sub.strategy == s) & (sub.prey_distance_cm == d)] for s, d in setups]
+    lines.append(f"| {variant} | "
+                 + " | ".join("-" if r.empty else cell(r.iloc[0]) for r in rows) + " |")
+  return lines
 
 
 def write_goal_outputs(out_dir: str, trials: pd.DataFrame, seconds: float) -> str:
@@ -78,29 +90,15 @@ def write_goal_outputs(out_dir: str, trials: pd.DataFrame, seconds: float) -> st
     lines += [f"| {r.claim} | {r.item} | {r.value:.2f} | {r.se:.2f} | {r.thesis} | "
               f"{'yes' if r.holds else 'no'} | {r.detail} |" for r in sub.itertuples()]
   lines += ["", "Best cell (biased upwards) +- binomial SE / held out (the best cell on the even "
-            "seeds, read on the odd ones) / grid mean:", "",
-            "| variant | " + " | ".join(f"{s} {d} cm" for s, d in setups) + " |",
-            "|---|" + "---|" * len(setups)]
-  for variant, sub in table.groupby("variant", sort=False):
-    cells = []
-    for strategy, label in setups:
-      r = sub[(sub.strategy == strategy) & (sub.prey_distance_cm == label)]
-      cells.append("-" if r.empty else (f"{r.best.iloc[0]:.0%} +- {r.best_se.iloc[0]:.0%} / "
-                                        f"{r.held_out.iloc[0]:.0%} / {r.grid_mean.iloc[0]:.0%}"))
-    lines.append(f"| {variant} | " + " | ".join(cells) + " |")
+            "seeds, read on the odd ones) / grid mean:", ""]
+  lines += _setup_markdown(table, setups, lambda r: f"{r.best:.0%} +- {r.best_se:.0%} / "
+                           f"{r.held_out:.0%} / {r.grid_mean:.0%}")
   if "best_directions" in table:
     lines += ["", "Why the best cell's trials end as they do (docs/model.md, \"Diagnostics\"): the "
               "mean share of the 36 directions round the nest that its chains reached / the share "
-              "of its trials with a chain of the members the prey's distance needs:", "",
-              "| variant | " + " | ".join(f"{s} {d} cm" for s, d in setups) + " |",
-              "|---|" + "---|" * len(setups)]
-    for variant, sub in table.groupby("variant", sort=False):
-      cells = []
-      for strategy, label in setups:
-        r = sub[(sub.strategy == strategy) & (sub.prey_distance_cm == label)]
-        cells.append("-" if r.empty or pd.isna(r.best_directions.iloc[0]) else
-                     f"{r.best_directions.iloc[0]:.0%} / {r.best_needed.iloc[0]:.0%}")
-      lines.append(f"| {variant} | " + " | ".join(cells) + " |")
+              "of its trials with a chain of the members the prey's distance needs:", ""]
+    lines += _setup_markdown(table, setups, lambda r: "-" if pd.isna(r.best_directions) else
+                             f"{r.best_directions:.0%} / {r.best_needed:.0%}")
   text = "\n".join(lines) + "\n"
   write_text(text, os.path.join(out_dir, "goal.md"))
   score_figure(scores.assign(claim=scores.claim + " " + scores.item),

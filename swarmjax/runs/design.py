@@ -132,6 +132,14 @@ def _dynamic_prey_specs(config, name: str) -> list:
 
 # What the experiments beyond the thesis share: chain formation (no prey) and goal search in one
 # record, drawn against their axis rather than as cell maps.
+# What a goal-search experiment reports and how its best pair is chosen.
+_GOAL_SEARCH_MEASURES = dict(
+    measures=(("success", "success rate"), ("completion_time_s", "completion time (s)")),
+    best_by=(("success_rate", False), ("completion_time_s_mean", True)),
+    best_table=(("success (95% interval)",
+                 "{r.success_rate:.2f} ({r.success_low95:.2f}-{r.success_high95:.2f})"),
+                ("completion time (s)",
+                 "{r.completion_time_s_mean:.0f} +- {r.completion_time_s_sd:.0f}")))
 _BOTH_TASKS = dict(
     has_prey=True,
     measures=(("n_chains", "number of chains"),
@@ -158,12 +166,7 @@ EXPERIMENTS = {
     "goal_search": Experiment(
         _goal_search_specs, has_prey=True, axis="prey_distance_cm",
         axis_title="prey {:g} cm",
-        measures=(("success", "success rate"), ("completion_time_s", "completion time (s)")),
-        best_by=(("success_rate", False), ("completion_time_s_mean", True)),
-        best_table=(("success (95% interval)",
-                     "{r.success_rate:.2f} ({r.success_low95:.2f}-{r.success_high95:.2f})"),
-                    ("completion time (s)",
-                     "{r.completion_time_s_mean:.0f} +- {r.completion_time_s_sd:.0f}")),
+        **_GOAL_SEARCH_MEASURES,
         figures=("distance", "over_time", "why"), tables=("held_out",)),
     # Beyond the thesis (its future work): how the group size changes chain formation and goal
     # search, on the thesis's grid. Its setups with a prey are goal search, the others chain
@@ -180,12 +183,7 @@ EXPERIMENTS = {
     # disc and Params.obstacle_field; swarmjax.sim.arena), against the obstacle count.
     "obstacles": Experiment(
         _obstacles_specs, has_prey=True, axis="n_obstacles", axis_title="{:.0f} obstacles",
-        measures=(("success", "success rate"), ("completion_time_s", "completion time (s)")),
-        best_by=(("success_rate", False), ("completion_time_s_mean", True)),
-        best_table=(("success (95% interval)",
-                     "{r.success_rate:.2f} ({r.success_low95:.2f}-{r.success_high95:.2f})"),
-                    ("completion time (s)",
-                     "{r.completion_time_s_mean:.0f} +- {r.completion_time_s_sd:.0f}")),
+        **_GOAL_SEARCH_MEASURES,
         figures=("obstacles",), maps=False),
     # Beyond the thesis: prey that comes and goes (swarmjax.sim.prey): one prey after another at
     # the prey distance and a drawn bearing, each leaving once held for Params.prey_hold_s or

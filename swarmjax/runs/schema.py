@@ -126,8 +126,9 @@ def with_added(frame: pd.DataFrame) -> pd.DataFrame:
   """A table read back from disk with the ``ADDED`` and ``DERIVED`` columns it predates filled
   in, and where it has the other diagnostics the DIAGNOSTICS_ADDED, empty, in their places (a
   table written before robot failures ran without any)."""
+  older_diagnostics = set(names(DIAGNOSTICS)) - DIAGNOSTICS_ADDED
   fill = {**ADDED, **({name: float("nan") for name in DIAGNOSTICS_ADDED}
-                      if "link_breaks" in frame.columns else {})}
+                      if older_diagnostics & set(frame.columns) else {})}
   missing = [c for c in TRIAL if c.name in {**fill, **DERIVED} and c.name not in frame.columns]
   if not missing:
     return frame
@@ -136,6 +137,13 @@ def with_added(frame: pd.DataFrame) -> pd.DataFrame:
                           for c in missing})
   order = [c.name for c in TRIAL if c.name in frame.columns]
   return frame[order + [c for c in frame.columns if c not in order]]
+
+
+def needed_in_time(needed_chain_s, horizon: float):
+  """Where a trial's chain had the members its prey needs before the ``horizon`` (s), from the
+  float32 ``needed_chain_s`` (which holds the horizon for "not before the end"), with a margin of
+  1e-4 of the horizon for its rounding."""
+  return needed_chain_s < horizon * (1 - 1e-4)
 
 
 def read_table(path: str) -> pd.DataFrame:

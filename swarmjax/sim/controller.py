@@ -217,15 +217,14 @@ def conditions(ctrl: Controller, objects: Objects, nb: Neighbours, counted, u, k
   nothing_else = jnp.all(~seen | nb.previous)
   sees_next = nb.next.any()
   sees = lambda c: (seen & (colour == c)).any()  # noqa: E731
+  explorers = seen & (colour == Colour.EXPLORER)
   # Model.leave_neighbourhood: how near an explorer must be to hold a tail in place
   reach = jnp.stack([jnp.inf, params.d_chain, params.r_sbot + params.proximity_range])
-  near_explorer = (seen & (colour == Colour.EXPLORER)
-                   & (objects.dist <= reach[knobs.code("leave_neighbourhood")])).any()
+  near_explorer = (explorers & (objects.dist <= reach[knobs.code("leave_neighbourhood")])).any()
   may_leave = jnp.stack([prev_seen & nothing_else, nothing_else,
                          ~sees_next & ~near_explorer & ~sees(Colour.PREY)])
   give_up = jnp.stack([(n_members > 1) | ~prev_seen, ~prev_seen])
-  p_join = join_probability(knobs.p_expl_chain, (seen & (colour == Colour.EXPLORER)).sum(),
-                            knobs)
+  p_join = join_probability(knobs.p_expl_chain, explorers.sum(), knobs)
 
   values = {
       Cond.NO_MEMBER_NO_ROBOT: ~any_member & ~any_robot,

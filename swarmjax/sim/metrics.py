@@ -84,15 +84,16 @@ def directions_in_view(connected, centre, ring, params):
 
 
 def members_needed(prey_distance, params) -> Optional[int]:
-  """The fewest aligned members whose reach from the nest's rim, n d_chain + (n - 1) r_sbot +
-  d_camera, spans ``prey_distance`` (m, as ``Params.prey_distance_between`` measures it; None
-  without a prey) to the prey's rim: n for the thesis's n-member distances between rims."""
+  """The fewest aligned members whose reach from the nest's rim (``Params.prey_distance``, the
+  formula's rim-to-rim span) spans ``prey_distance`` (m, as ``Params.prey_distance_between``
+  measures it; None without a prey) to the prey's rim: n for the thesis's n-member distances
+  between rims."""
   if prey_distance is None:
     return None
   span = prey_distance - (params.r_nest + params.r_prey
                           if params.prey_distance_between == "centres" else 0.0)
   n = 1
-  while n * params.d_chain + (n - 1) * params.r_sbot + params.d_camera < span - 1e-9:
+  while params.prey_distance(n) < span - 1e-9:
     n += 1
   return n
 
