@@ -73,7 +73,8 @@ def bench_one(setup, batch, steps, params, physics, repeats):
       "swarmjax": sj.__version__, "git_commit": git_commit(), "host": platform.node(),
       "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
       "setup": {"n_robots": setup.n_robots, "strategy": setup.strategy,
-                "prey_distance_m": setup.prey_distance},
+                "prey_distance_m": setup.prey_distance, "n_obstacles": setup.n_obstacles,
+                "arena": params.arena, "arena_size_m": params.arena_size},
       "physics": {"timestep": physics.timestep, "substeps": physics.substeps,
                   "integrator": physics.integrator, "solver": physics.solver,
                   "solver_iterations": physics.solver_iterations,
@@ -124,12 +125,19 @@ def main(argv=None):
                       "camera's threads a program)")
   parser.add_argument("--r-init", type=float, default=sj.Params().r_init,
                       help="placement radius (larger swarms need more room)")
+  parser.add_argument("--obstacles", type=int, nargs="+", default=[0],
+                      help="static obstacles a trial draws (Setup.n_obstacles; 0: the empty "
+                      "plane), one bench per count")
+  parser.add_argument("--arena", default=sj.Params().arena,
+                      help="walls round the field (Params.arena: none, square or circle)")
+  parser.add_argument("--arena-size", type=float, default=sj.Params().arena_size,
+                      help="m, the walls' side or diameter (Params.arena_size)")
   parser.add_argument("--out", default=os.path.join(os.path.dirname(__file__), "..", "results",
                                                     "tmp", "bench"),
                       help="folder for the JSON (default: %(default)s, ignored by git; a "
                       "record worth keeping is copied to results/bench/)")
   args = parser.parse_args(argv)
-  params = sj.Params(r_init=args.r_init)
+  params = sj.Params(r_init=args.r_init, arena=args.arena, arena_size=args.arena_size)
   physics = sj.Physics(timestep=params.t_control / args.substeps, substeps=args.substeps,
                        solver_iterations=args.iterations, ls_iterations=args.ls_iterations,
                        max_contacts=args.max_contacts, impl=args.impl,
@@ -140,13 +148,16 @@ def main(argv=None):
                                           else args.prey_cm)
   os.makedirs(args.out, exist_ok=True)
   rows = []
-  for n in args.robots:
-    setup = sj.Setup(n, args.strategy, prey_distance_m(label, params))
+  for n, n_obstacles in ((n, k) for n in args.robots for k in args.obstacles):
+    setup = sj.Setup(n, args.strategy, prey_distance_m(label, params), n_obstacles)
     for batch in args.batch:
       result = bench_one(setup, batch, args.steps, params, physics, args.repeats)
       result["prey_label_cm"] = label
       stamp = datetime.datetime.now().strftime("%Y%m%dT%H%M%S")
-      name = (f"{stamp}-{result['platform']}-n{n}-{args.strategy}-b{batch}-s{args.steps}"
+      name = (f"{stamp}-{result['platform']}-n{n}-{args.strategy}"
+              + (f"-o{n_obstacles}" if n_obstacles else "")
+              + ("" if args.arena == "none" else f"-{args.arena}{args.arena_size:g}m")
+              + f"-b{batch}-s{args.steps}"
               f"-sub{args.substeps}-it{args.iterations}"
               + (f"-k{args.max_contacts}" if args.max_contacts else "")
               + (f"-m{args.contact_margin * 1000:g}mm" if args.contact_margin else "")
@@ -159,7 +170,8 @@ def main(argv=None):
       with open(os.path.join(args.out, name), "w") as f:
         json.dump(result, f, indent=1)
       rows.append(result)
-      print(f"n={n:3d} batch={batch:6d} steps={args.steps:6d} compile={result['compile_s']:7.1f}s "
+      print(f"n={n:3d} obstacles={n_obstacles:3d} batch={batch:6d} steps={args.steps:6d} "
+            f"compile={result['compile_s']:7.1f}s "
             f"run={result['run_s']:8.2f}s trials/s={result['trials_per_s']:9.2f} "
             f"robot-steps/s={result['robot_steps_per_s']:.3e} nan={result['nan_trials']}",
             flush=True)
