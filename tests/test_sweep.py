@@ -388,6 +388,17 @@ def test_the_strategies_of_one_scene_run_as_one_batch_and_give_the_same_tables(t
   pd.testing.assert_frame_equal(pd.read_parquet(str(lost)), before)
 
 
+def test_a_program_with_fewer_trials_than_the_cap_takes_the_smallest_power_of_two_that_holds_them():
+  # A small design on a GPU is not padded up to the full grid's 32,768 trials a batch.
+  from swarmjax.runs.chunks import fitted_batch
+  assert fitted_batch(1_500, 32_768, 1) == 2_048
+  assert fitted_batch(30_000, 32_768, 1) == 32_768  # the full design's scenes: the cap
+  assert fitted_batch(100_000, 32_768, 1) == 32_768
+  assert fitted_batch(2_048, 32_768, 1) == 2_048 and fitted_batch(1, 32_768, 1) == 1
+  assert fitted_batch(1_500, 32_768, 2) == 2 * 1_024  # each device's share
+  assert fitted_batch(36, 16, 1) == 16 and fitted_batch(5, 16, 1) == 8  # a CPU's cap of 16
+
+
 def test_batches_hold_whole_chunks_of_a_scene_up_to_the_cap():
   plans = [("a", 10, list("ABCD"), [0, 1, 2, 3]), ("b", 10, list("EFGH"), [1, 3]),
            ("c", 10, list("IJKL"), [0, 1, 2, 3])]

@@ -95,7 +95,8 @@ def build_parser() -> argparse.ArgumentParser:
   sweep.add_argument("--batch", type=int, help="trials per compiled batch, padded to it, which "
                      "holds whole chunks of the setups of one scene; a trial's numbers depend on "
                      "the device and this size alone (default: 16 on a CPU, what fits half the "
-                     "GPU's memory up to 32,768 on a GPU, times the device count)")
+                     "GPU's memory up to 32,768 on a GPU, times the device count; a scene with "
+                     "fewer trials takes the smallest power of two that holds them)")
   sweep.add_argument("--overwrite", action="store_true",
                      help="replace a folder that holds a sweep with another config")
   sweep.add_argument("--param", action="append", metavar="NAME=VALUE",

@@ -59,8 +59,9 @@ class Task:
 
 
 def auto_batch(n_robots: int, params: Params, physics: Physics, n_devices: int) -> int:
-  """Trials per compiled batch on this device: what fits half its memory, capped, 16 a CPU.
-  Every batch of a run has this size (chunks padded up to it), because XLA compiles programs of
+  """Trials per compiled batch on this device: what fits half its memory, capped, 16 a CPU
+  (a program with fewer trials takes less: ``fitted_batch``).
+  Every batch of a program has one size (chunks padded up to it), because XLA compiles programs of
   other sizes differently enough to round otherwise: a trial's numbers then depend on the
   device and this size alone, never on which trials shared its batch (``swarmjax replay``)."""
   device = jax.local_devices()[0]  # under jax.distributed, jax.devices()[0] may be another's
@@ -83,6 +84,16 @@ def auto_batch(n_robots: int, params: Params, physics: Physics, n_devices: int) 
   fit = int(0.5 * memory // per_trial)
   per_device = max(1, min(cap, fit))
   return per_device * n_devices
+
+
+def fitted_batch(n_trials: int, cap: int, n_devices: int) -> int:
+  """The batch of a program whose tasks hold ``n_trials`` trials in all: ``cap`` (``auto_batch``)
+  or, where they need less, the smallest power of two a device that holds its share, so that a
+  small design is not padded up to a batch sized for the full grid (which on a GPU costs the
+  full batch's time). It depends on the design's size, not on which chunks remain, so a resumed
+  run compiles the batch its first run did; the chunks record it (``swarmjax replay``)."""
+  share = max(1, math.ceil(n_trials / n_devices))
+  return min(cap, n_devices * 2 ** math.ceil(math.log2(share)))
 
 
 def even_chunks(n_trials: int, max_chunk: int, multiple: int) -> int:
@@ -229,7 +240,8 @@ def _run_program(tasks, physics, steps, chunk, batch, segment, devices, shard, r
                  deadline, process, n_processes) -> dict:
   setup, params = tasks[0].program
   n_dev = len(devices)
-  cap = batch or auto_batch(setup.n_robots, params, physics, n_dev)
+  cap = batch or fitted_batch(sum(len(t.rows) for t in tasks),
+                              auto_batch(setup.n_robots, params, physics, n_dev), n_dev)
   if cap % n_dev:
     raise ValueError(f"a batch of {cap} trials cannot be shared evenly by {n_dev} devices")
   if chunk is not None and chunk > cap:
