@@ -207,3 +207,21 @@ def test_trials_end_found_elsewhere_bent_or_short_and_old_tables_draw_no_why_fig
   plt.close(fig)
   old = table.assign(directions_reached=np.nan)
   assert figures.why_figure(old, None) is False
+
+
+def test_the_best_pair_table_of_an_experiment_with_both_tasks_shows_no_success_without_a_prey():
+  from swarmjax.analysis.report import best_pairs_markdown
+  row = dict(experiment="robot_failures", max_distance_m_sd=0.1, n_chains_mean=1.0,
+             n_chains_sd=0.2, p_chain_expl=0.01)
+  summary = pd.DataFrame([
+      {**row, "setup_id": "robot_failures-moving-n10-f0", "p_expl_chain": p,
+       "max_distance_m_mean": d, "success_rate": np.nan, "success_low95": np.nan,
+       "success_high95": np.nan} for p, d in ((0.1, 2.0), (1.0, 2.5))] + [
+      {**row, "setup_id": "robot_failures-moving-d180-f0", "p_expl_chain": 0.1,
+       "max_distance_m_mean": 1.5, "success_rate": 0.9, "success_low95": 0.7,
+       "success_high95": 0.97}])
+  lines = best_pairs_markdown(summary, "robot_failures")
+  assert lines[2].startswith(
+      "| robot_failures-moving-d180-f0 | 0.1 | 0.01 | 0.90 (0.70-0.97) | 1.50 +- 0.10 |")
+  assert lines[3].startswith("| robot_failures-moving-n10-f0 | 1 | 0.01 | - | 2.50 +- 0.10 |")
+  assert not any("nan" in line for line in lines)

@@ -15,6 +15,7 @@ at which that band holds 1/2 (Brookmeyer and Crowley's construction)."""
 
 import functools
 import os
+import re
 
 import numpy as np
 import pandas as pd
@@ -73,7 +74,7 @@ def best_pairs_markdown(summary: pd.DataFrame, experiment: str, trials=None) -> 
     cells = []
     for _, form in columns:
       if form is not None:
-        cells.append(form.format(r=r))
+        cells.append(_formatted(form, r))
         continue
       cell = sub[(sub["setup_id"] == r.setup_id) & (sub["p_expl_chain"] == r.p_expl_chain)
                  & (sub["p_chain_expl"] == r.p_chain_expl)]
@@ -81,6 +82,13 @@ def best_pairs_markdown(summary: pd.DataFrame, experiment: str, trials=None) -> 
     lines.append(f"| {r.setup_id} | {r.p_expl_chain:g} | {r.p_chain_expl:g} | "
                  + " | ".join(cells) + " |")
   return lines
+
+
+def _formatted(form: str, row) -> str:
+  """``form`` filled from ``row``; "-" where a value it names is missing (the success of a
+  setup without a prey, whose best pair the experiment's next key chose)."""
+  names = re.findall(r"\{r\.(\w+)", form)
+  return "-" if any(pd.isna(getattr(row, name)) for name in names) else form.format(r=row)
 
 
 def median_markdown(curve: Survival) -> str:
