@@ -346,3 +346,15 @@ def test_cells_keep_the_deepest_overlap_and_the_score_flags_one_beyond_the_bound
   within = cells.assign(max_penetration_mm=[2.0, 4.5])
   assert "beyond" not in cal.overlap_text(within)
   assert cal.overlap_text(cells.drop(columns="max_penetration_mm")) == "not recorded"
+
+
+def test_a_cell_some_of_whose_trials_predate_a_diagnostic_has_no_mean_of_it():
+  # A run resumed from chunks written before the chains' diagnostics: a cell mixing old and new
+  # trials must not report the new trials' mean as the cell's.
+  trials = pd.DataFrame(dict(
+      variant="v", strategy="static", n_robots=5, p_expl_chain=[0.1, 0.1, 1.0, 1.0],
+      p_chain_expl=0.1, seed=[0, 1, 0, 1], n_chains=1, max_distance_m=1.0, max_distance_any_m=1.0,
+      chains_started=[3.0, np.nan, 2.0, 4.0], n_lit=[5.0, 4.0, 3.0, 2.0]))
+  cells = cal.cell_table(trials).set_index("p_expl_chain")
+  assert np.isnan(cells.loc[0.1, "chains_started"]) and cells.loc[1.0, "chains_started"] == 3.0
+  assert cells.loc[0.1, "n_lit"] == 4.5 and cells.loc[1.0, "n_lit"] == 2.5

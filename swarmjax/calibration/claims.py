@@ -37,7 +37,10 @@ def cell_table(trials: pd.DataFrame) -> pd.DataFrame:
     name = "chains" if column == "n_chains" else column
     out[f"{name}_se"] = out[f"{name}_sd"] / np.sqrt(out["n"])
   extra = [c for c in t.columns if c in DIAGNOSTICS or c.startswith("time_")]
-  out = out.join(g[extra].mean())
+  # A cell some of whose trials predate a diagnostic (a run resumed from older chunks) has no
+  # mean of it, rather than the mean of the newer trials alone.
+  means = g[extra].mean().mask(t[extra].isna().groupby([t[k] for k in keys]).any())
+  out = out.join(means)
   if "max_penetration_m" in t.columns:
     out["max_penetration_mm"] = g["max_penetration_m"].max() * 1000
   return out.reset_index()
