@@ -30,6 +30,7 @@ else
   if [ -z "$SWARMJAX_SKIP_SETUP" ]; then source benchmarks/device/setup.sh || exit 1; fi
   export PYTHONPATH=${PYTHONPATH:+$PYTHONPATH:}$PWD
   touch "$LIVE/done"
+  before=$(wc -l <"$LIVE/done")  # counted now: the queue may finish a job before the line below
   for out in $(outs); do  # what travelled with the tree, unless this machine has it already
     [ -e "$LIVE/$out" ] || [ ! -e "$out" ] || { mkdir -p "$(dirname "$LIVE/$out")" &&
                                                cp -r "$out" "$LIVE/$out"; }
@@ -44,7 +45,7 @@ else
        echo "$job" >>done
      done >>queue.log 2>&1; echo "$failed" >rc' &)
   touch "$LIVE/queue.log"  # fresh: the queue is running before it writes its first line
-  echo "queue started: $(jobs | wc -l) jobs, $(wc -l <"$LIVE/done") done before, commit $SWARMJAX_GIT_COMMIT"
+  echo "queue started: $(jobs | wc -l) jobs, $before done before, commit $SWARMJAX_GIT_COMMIT"
 fi
 
 start=$(date +%s)
