@@ -399,6 +399,16 @@ def test_a_program_with_fewer_trials_than_the_cap_takes_the_smallest_power_of_tw
   assert fitted_batch(36, 16, 1) == 16 and fitted_batch(5, 16, 1) == 8  # a CPU's cap of 16
 
 
+def test_a_design_smaller_than_its_chunk_runs_in_the_batch_that_holds_it(tmp_path):
+  from swarmjax.runs.storage import read_metadata
+  out = str(tmp_path / "tiny")
+  assert main(["sweep", "--experiment", "chain_formation", "--strategy", "moving", "--robots", "3",
+               "--grid", "0.1", "--seeds", "0-2", "--steps", "5", "--chunk", "8", "--no-report",
+               "--quiet", "--out", out]) == 0
+  meta = read_metadata(os.path.join(out, "chain_formation-moving-n3.parquet"))
+  assert meta["chunk_batches"] == [4]  # three trials: a batch of 4, not the CPU's 16
+
+
 def test_batches_hold_whole_chunks_of_a_scene_up_to_the_cap():
   plans = [("a", 10, list("ABCD"), [0, 1, 2, 3]), ("b", 10, list("EFGH"), [1, 3]),
            ("c", 10, list("IJKL"), [0, 1, 2, 3])]

@@ -240,11 +240,11 @@ def _run_program(tasks, physics, steps, chunk, batch, segment, devices, shard, r
                  deadline, process, n_processes) -> dict:
   setup, params = tasks[0].program
   n_dev = len(devices)
-  cap = batch or fitted_batch(sum(len(t.rows) for t in tasks),
-                              auto_batch(setup.n_robots, params, physics, n_dev), n_dev)
+  total = sum(len(t.rows) for t in tasks)
+  cap = batch or fitted_batch(total, auto_batch(setup.n_robots, params, physics, n_dev), n_dev)
   if cap % n_dev:
     raise ValueError(f"a batch of {cap} trials cannot be shared evenly by {n_dev} devices")
-  if chunk is not None and chunk > cap:
+  if chunk is not None and min(chunk, total) > cap:  # a chunk holds no more than the trials
     raise ValueError(f"chunks of {chunk} trials do not fit the batch of {cap} trials this run "
                      "compiles: choose --chunk at most the batch (or a larger --batch)")
   plans, timings = [], {}
