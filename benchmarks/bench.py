@@ -131,7 +131,8 @@ def main(argv=None):
   parser.add_argument("--arena", default=sj.Params().arena,
                       help="walls round the field (Params.arena: none, square or circle)")
   parser.add_argument("--arena-size", type=float, default=sj.Params().arena_size,
-                      help="m, the walls' side or diameter (Params.arena_size)")
+                      help="m from the nest's centre to the walls: half the square's side, the "
+                      "circle's radius (Params.arena_size)")
   parser.add_argument("--out", default=os.path.join(os.path.dirname(__file__), "..", "results",
                                                     "tmp", "bench"),
                       help="folder for the JSON (default: %(default)s, ignored by git; a "

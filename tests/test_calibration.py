@@ -354,7 +354,8 @@ def test_a_cell_some_of_whose_trials_predate_a_diagnostic_has_no_mean_of_it():
   trials = pd.DataFrame(dict(
       variant="v", strategy="static", n_robots=5, p_expl_chain=[0.1, 0.1, 1.0, 1.0],
       p_chain_expl=0.1, seed=[0, 1, 0, 1], n_chains=1, max_distance_m=1.0, max_distance_any_m=1.0,
-      chains_started=[3.0, np.nan, 2.0, 4.0], n_lit=[5.0, 4.0, 3.0, 2.0]))
+      chains_started=[3.0, np.nan, 2.0, 4.0], n_lit=[5.0, 4.0, np.nan, 2.0]))
   cells = cal.cell_table(trials).set_index("p_expl_chain")
   assert np.isnan(cells.loc[0.1, "chains_started"]) and cells.loc[1.0, "chains_started"] == 3.0
-  assert cells.loc[0.1, "n_lit"] == 4.5 and cells.loc[1.0, "n_lit"] == 2.5
+  # an older diagnostic every table holds keeps the mean of the trials that have it
+  assert cells.loc[0.1, "n_lit"] == 4.5 and cells.loc[1.0, "n_lit"] == 2.0

@@ -9,13 +9,13 @@ import tarfile
 SCRIPT = os.path.join(os.path.dirname(__file__), "..", "benchmarks", "device", "queue.sh")
 
 
-def _call(tmp_path, jobs):
+def _call(tmp_path, jobs, wait="30"):
   env = {**os.environ, "SWARMJAX_SKIP_SETUP": "1", "SWARMJAX_LIVE": str(tmp_path / "live"),
          "OUT": str(tmp_path / "out")}
   os.makedirs(tmp_path / "out", exist_ok=True)
   for name in os.listdir(tmp_path / "out"):  # the device empties $OUT before each call
     os.remove(tmp_path / "out" / name)
-  return subprocess.run(["bash", SCRIPT, "30", "abc", str(jobs)], cwd=tmp_path, env=env,
+  return subprocess.run(["bash", SCRIPT, wait, "abc", str(jobs)], cwd=tmp_path, env=env,
                         capture_output=True, text=True, timeout=60)
 
 
@@ -40,3 +40,20 @@ def test_the_queue_runs_each_job_once_counts_failures_and_packs_the_out_folders(
   log = (tmp_path / "out" / "queue.log").read_text()
   assert log.count("mkdir -p results/q") == 1 and "echo four" in log
   assert (tmp_path / "live" / "results" / "q" / "d").read_text() == "four\n"
+
+
+def test_a_call_that_finds_the_queue_running_waits_for_it_and_hands_it_new_jobs(tmp_path):
+  jobs = tmp_path / "jobs"
+  jobs.write_text("sleep 4\n")
+  first = _call(tmp_path, jobs, wait="1")
+  assert "queue started: 1 jobs" in first.stdout and "still running after 1 s" in first.stdout, \
+      first.stdout + first.stderr
+  assert not (tmp_path / "out" / "queue.tgz").exists()  # no --out folder written yet
+  jobs.write_text("sleep 4\nmkdir -p results/r && echo two > results/r/b  # --out=results/r\n")
+  again = _call(tmp_path, jobs)
+  assert "queue already running on this warm machine: 0 of 2 jobs done" in again.stdout, \
+      again.stdout + again.stderr
+  assert "queue ended (0 jobs failed)" in again.stdout
+  assert (tmp_path / "live" / "results" / "r" / "b").read_text() == "two\n"
+  with tarfile.open(tmp_path / "out" / "queue.tgz") as packed:
+    assert [m.name for m in packed.getmembers() if m.isfile()] == ["results/r/b"]

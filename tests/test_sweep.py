@@ -409,6 +409,23 @@ def test_a_design_smaller_than_its_chunk_runs_in_the_batch_that_holds_it(tmp_pat
   assert meta["chunk_batches"] == [4]  # three trials: a batch of 4, not the CPU's 16
 
 
+def test_a_resumed_run_and_a_shard_compile_the_batch_of_the_whole_design(tmp_path):
+  # Two setups of one scene, 6 trials each: the design's 12 take a batch of 16, also when one
+  # setup is left to run again or a shard holds half the seeds (6 trials, alone a batch of 8).
+  from swarmjax.runs.storage import read_metadata
+  base = ["sweep", "--experiment", "chain_formation", "--strategy", "static,moving", "--robots",
+          "3", "--grid", "0.1", "--seeds", "0-5", "--steps", "5", "--no-report", "--quiet"]
+  out, half = str(tmp_path / "whole"), str(tmp_path / "shard")
+  assert main([*base, "--out", out]) == 0
+  table = os.path.join(out, "chain_formation-moving-n3.parquet")
+  os.remove(table)
+  assert main([*base, "--out", out]) == 0
+  assert read_metadata(table)["chunk_batches"] == [16]
+  assert main([*base, "--shard", "0/2", "--out", half]) == 0
+  assert read_metadata(os.path.join(half, "chain_formation-static-n3.parquet"))[
+      "chunk_batches"] == [16]
+
+
 def test_batches_hold_whole_chunks_of_a_scene_up_to_the_cap():
   plans = [("a", 10, list("ABCD"), [0, 1, 2, 3]), ("b", 10, list("EFGH"), [1, 3]),
            ("c", 10, list("IJKL"), [0, 1, 2, 3])]

@@ -18,14 +18,19 @@ WAIT=${1:-540}
 export SWARMJAX_GIT_COMMIT=${2:-unknown}
 JOBFILE=$(realpath "${3:?a job file}")
 LIVE=${SWARMJAX_LIVE:-/tmp/live-queue}
-running() { [ ! -f "$LIVE/rc" ] && [ -f "$LIVE/queue.log" ] &&
-            [ $(($(date +%s) - $(stat -c %Y "$LIVE/queue.log"))) -lt 240 ]; }
-jobs() { grep -v -e '^[[:space:]]*#' -e '^[[:space:]]*$' "$JOBFILE"; }  # one a line
-outs() { jobs | grep -o -e '--out [^ ]*' | cut -d' ' -f2 | sort -u; }
+# A later call on the same warm machine may run in another PID namespace, where kill -0 cannot
+# see the queue; there a log written in the last 240 s counts as running. rc marks it ended.
+log_fresh() { [ -f "$LIVE/queue.log" ] &&
+              [ $(($(date +%s) - $(stat -c %Y "$LIVE/queue.log"))) -lt 240 ]; }
+running() {
+  [ ! -f "$LIVE/rc" ] && [ -f "$LIVE/pid" ] && { kill -0 "$(cat "$LIVE/pid")" 2>/dev/null || log_fresh; }
+}
+job_lines() { grep -v -e '^[[:space:]]*#' -e '^[[:space:]]*$' "$JOBFILE"; }
+outs() { job_lines | grep -o -e '--out[ =][^ ]*' | cut -c7- | sort -u; }
 
 mkdir -p "$LIVE" && cp "$JOBFILE" "$LIVE/jobs.new" && mv "$LIVE/jobs.new" "$LIVE/jobs"
 if running; then
-  echo "queue already running on this warm machine: $(wc -l <"$LIVE/done") of $(jobs | wc -l) jobs done"
+  echo "queue already running on this warm machine: $(wc -l <"$LIVE/done") of $(job_lines | wc -l) jobs done"
 else
   if [ -z "$SWARMJAX_SKIP_SETUP" ]; then source benchmarks/device/setup.sh || exit 1; fi
   export PYTHONPATH=${PYTHONPATH:+$PYTHONPATH:}$PWD
@@ -37,25 +42,25 @@ else
   done
   rm -f "$LIVE/rc"
   # shellcheck disable=SC2016  # expanded by the inner shell
-  (cd "$LIVE" && setsid bash -c 'failed=0
+  (cd "$LIVE" || exit 1; setsid bash -c 'failed=0
      next() { grep -v -e "^[[:space:]]*#" -e "^[[:space:]]*$" jobs | grep -vxF -f done | head -n 1; }
      while job=$(next) && [ -n "$job" ]; do
        echo "== $(date -u +%H:%M:%S) $job"
        eval "$job" </dev/null || { echo "== rc $?"; failed=$((failed + 1)); }
        echo "$job" >>done
-     done >>queue.log 2>&1; echo "$failed" >rc' &)
+     done >>queue.log 2>&1; echo "$failed" >rc' >/dev/null 2>&1 </dev/null & echo $! >"$LIVE/pid")
   touch "$LIVE/queue.log"  # fresh: the queue is running before it writes its first line
-  echo "queue started: $(jobs | wc -l) jobs, $before done before, commit $SWARMJAX_GIT_COMMIT"
+  echo "queue started: $(job_lines | wc -l) jobs, $before done before, commit $SWARMJAX_GIT_COMMIT"
 fi
 
 start=$(date +%s)
-for _ in $(seq 20); do [ -f "$LIVE/rc" ] && break; sleep 1; done  # let the queue start (or end)
-while running && [ $(($(date +%s) - start)) -lt "$WAIT" ]; do sleep 5; done
+sleep 1  # let a short queue end before the first look
+while running && [ $(($(date +%s) - start)) -lt "$WAIT" ]; do sleep 1; done
 running && echo "still running after ${WAIT} s" || echo "queue ended ($(cat "$LIVE/rc" 2>/dev/null) jobs failed)"
-# shellcheck disable=SC2046  # outs is a list of paths
-tar czf "$OUT/queue.tgz" --ignore-failed-read --warning=no-file-removed --warning=no-file-changed \
-  --exclude='*.tmp' --exclude='*.tmp-*' --exclude=.lock -C "$LIVE" $(cd "$LIVE" && outs | while
-    read -r out; do [ -e "$out" ] && echo "$out"; done)
+written=$(cd "$LIVE" && outs | while read -r out; do [ -e "$out" ] && echo "$out"; done)
+# shellcheck disable=SC2086  # written is a list of paths
+[ -z "$written" ] || tar czf "$OUT/queue.tgz" --ignore-failed-read --warning=no-file-removed \
+  --warning=no-file-changed --exclude='*.tmp' --exclude='*.tmp-*' --exclude=.lock -C "$LIVE" $written
 tr '\r' '\n' <"$LIVE/queue.log" | grep -v -i warp >"$OUT/queue.log"
 grep '^== ' "$OUT/queue.log"
 tail -n 15 "$OUT/queue.log"

@@ -10,6 +10,7 @@ import numpy as np
 import pandas as pd
 
 from swarmjax.checks import require
+from swarmjax.runs.schema import DIAGNOSTICS_ADDED
 from swarmjax.sim.model import STRATEGIES
 
 CM = 100.0
@@ -37,9 +38,11 @@ def cell_table(trials: pd.DataFrame) -> pd.DataFrame:
     name = "chains" if column == "n_chains" else column
     out[f"{name}_se"] = out[f"{name}_sd"] / np.sqrt(out["n"])
   extra = [c for c in t.columns if c in DIAGNOSTICS or c.startswith("time_")]
-  # A cell some of whose trials predate a diagnostic (a run resumed from older chunks) has no
-  # mean of it, rather than the mean of the newer trials alone.
-  means = g[extra].mean().mask(t[extra].isna().groupby([t[k] for k in keys]).any())
+  # A cell some of whose trials predate the chains' diagnostics (a run resumed from older chunks)
+  # has no mean of them, rather than the mean of the newer trials alone.
+  means = g[extra].mean()
+  added = [c for c in extra if c in DIAGNOSTICS_ADDED]
+  means[added] = means[added].mask(t[added].isna().groupby([t[k] for k in keys]).any())
   out = out.join(means)
   if "max_penetration_m" in t.columns:
     out["max_penetration_mm"] = g["max_penetration_m"].max() * 1000

@@ -41,7 +41,8 @@ class Task:
   variant (a key of ``models``), and failure_rate where the trials have robot failures; setup:
   the scene (strategy None: its rows choose); frame: (rows, outcome) -> the chunk's table; meta:
   JSON metadata written into every chunk (the chunk's own index, timings, devices and commit are
-  added).
+  added); program_trials: the trials of the whole design (every setup, every shard) that share
+  this task's program, which ``fitted_batch`` sizes the batch by (None: the tasks' own rows).
   """
 
   name: str
@@ -52,6 +53,7 @@ class Task:
   chunk_dir: str
   frame: Callable
   meta: dict = dataclasses.field(default_factory=dict)
+  program_trials: Optional[int] = None  # the whole design's trials in this task's program
 
   @property
   def program(self) -> tuple:
@@ -90,8 +92,9 @@ def fitted_batch(n_trials: int, cap: int, n_devices: int) -> int:
   """The batch of a program whose tasks hold ``n_trials`` trials in all: ``cap`` (``auto_batch``)
   or, where they need less, the smallest power of two a device that holds its share, so that a
   small design is not padded up to a batch sized for the full grid (which on a GPU costs the
-  full batch's time). It depends on the design's size, not on which chunks remain, so a resumed
-  run compiles the batch its first run did; the chunks record it (``swarmjax replay``)."""
+  full batch's time). ``n_trials`` counts the whole design's trials of the program (``Task.
+  program_trials``), not those left to run or one shard's, so a resumed run and every shard
+  compile the batch of the unsharded first run; the chunks record it (``swarmjax replay``)."""
   share = max(1, math.ceil(n_trials / n_devices))
   return min(cap, n_devices * 2 ** math.ceil(math.log2(share)))
 
@@ -240,11 +243,12 @@ def _run_program(tasks, physics, steps, chunk, batch, segment, devices, shard, r
                  deadline, process, n_processes) -> dict:
   setup, params = tasks[0].program
   n_dev = len(devices)
-  total = sum(len(t.rows) for t in tasks)
-  cap = batch or fitted_batch(total, auto_batch(setup.n_robots, params, physics, n_dev), n_dev)
+  design = max((t.program_trials or 0) for t in tasks) or sum(len(t.rows) for t in tasks)
+  cap = batch or fitted_batch(design, auto_batch(setup.n_robots, params, physics, n_dev), n_dev)
   if cap % n_dev:
     raise ValueError(f"a batch of {cap} trials cannot be shared evenly by {n_dev} devices")
-  if chunk is not None and min(chunk, total) > cap:  # a chunk holds no more than the trials
+  # A chunk holds no more than its task's trials.
+  if chunk is not None and min(chunk, max(len(t.rows) for t in tasks)) > cap:
     raise ValueError(f"chunks of {chunk} trials do not fit the batch of {cap} trials this run "
                      "compiles: choose --chunk at most the batch (or a larger --batch)")
   plans, timings = [], {}

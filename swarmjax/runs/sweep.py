@@ -3,7 +3,9 @@ and seeds, one task of the chunk runner (swarmjax.runs.chunks) a setup, one comp
 trials sharded over all visible devices, resumable (the folder's format: swarmjax.runs.storage).
 A first Ctrl-C stops after the running batch; a killed run loses at most the batch in flight."""
 
+import collections
 import contextlib
+import dataclasses
 import json
 import os
 import signal
@@ -91,7 +93,14 @@ def _run_locked(config, out_dir, chunk, batch, progress, report, time_limit, dea
   devices = jax.local_devices()
   trials = config.trials()
   specs = config.setups()
-  tasks = {spec.setup_id: _task(spec, config, trials, out_dir) for spec in specs}
+  # The batch follows the whole design (every shard's seeds, every setup of a program), never
+  # what is left to run: a resumed run or a shard compiles the first unsharded run's batch.
+  per_setup = len(trials) // len(config.seeds) * len(shard["design_seeds"] if shard
+                                                      else config.seeds)
+  programs = collections.Counter(spec.setup().scene() for spec in specs)
+  tasks = {spec.setup_id: dataclasses.replace(
+      _task(spec, config, trials, out_dir),
+      program_trials=per_setup * programs[spec.setup().scene()]) for spec in specs}
   share = len(trials) if n_processes == 1 else None
   to_compile = {spec.setup().scene() for spec in specs
                 if not os.path.exists(os.path.join(out_dir, f"{spec.setup_id}.parquet"))}
