@@ -130,8 +130,6 @@ def _dynamic_prey_specs(config, name: str) -> list:
           for s in config.strategies for d in config.prey_distances_cm]
 
 
-# What the experiments beyond the thesis share: chain formation (no prey) and goal search in one
-# record, drawn against their axis rather than as cell maps.
 # What a goal-search experiment reports and how its best pair is chosen.
 _GOAL_SEARCH_MEASURES = dict(
     measures=(("success", "success rate"), ("completion_time_s", "completion time (s)")),
@@ -140,6 +138,8 @@ _GOAL_SEARCH_MEASURES = dict(
                  "{r.success_rate:.2f} ({r.success_low95:.2f}-{r.success_high95:.2f})"),
                 ("completion time (s)",
                  "{r.completion_time_s_mean:.0f} +- {r.completion_time_s_sd:.0f}")))
+# What the experiments beyond the thesis share: chain formation (no prey) and goal search in one
+# record, drawn against their axis rather than as cell maps.
 _BOTH_TASKS = dict(
     has_prey=True,
     measures=(("n_chains", "number of chains"),

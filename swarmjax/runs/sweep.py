@@ -97,10 +97,10 @@ def _run_locked(config, out_dir, chunk, batch, progress, report, time_limit, dea
   # what is left to run: a resumed run or a shard compiles the first unsharded run's batch.
   per_setup = len(trials) // len(config.seeds) * len(shard["design_seeds"] if shard
                                                       else config.seeds)
-  programs = collections.Counter(spec.setup().scene() for spec in specs)
-  tasks = {spec.setup_id: dataclasses.replace(
-      _task(spec, config, trials, out_dir),
-      program_trials=per_setup * programs[spec.setup().scene()]) for spec in specs}
+  tasks = {spec.setup_id: _task(spec, config, trials, out_dir) for spec in specs}
+  programs = collections.Counter(task.program for task in tasks.values())  # program_groups' key
+  tasks = {name: dataclasses.replace(task, program_trials=per_setup * programs[task.program])
+           for name, task in tasks.items()}
   share = len(trials) if n_processes == 1 else None
   to_compile = {spec.setup().scene() for spec in specs
                 if not os.path.exists(os.path.join(out_dir, f"{spec.setup_id}.parquet"))}
