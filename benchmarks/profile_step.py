@@ -33,7 +33,7 @@ from benchmarks.bench import bench_batch
 from benchmarks.kernel_count import computations, opcode
 from swarmjax.cli import physics_overrides
 from swarmjax.runs.storage import git_commit
-from swarmjax.sim import metrics, trial, world
+from swarmjax.sim import metrics, mjx_stages, trial, world
 
 # (module, function name): functions called through their module's globals at run time, so a
 # wrapped copy put back in the module is the one the traced program calls.
@@ -44,8 +44,9 @@ SCOPES = (
     (smooth, "transmission"), (smooth, "com_vel"), (smooth, "rne"), (smooth, "solve_m"),
     (passive, "passive"), (collision_driver, "collision"), (constraint, "make_constraint"),
     (solver, "_update_constraint"), (solver, "_update_gradient"), (solver, "_linesearch"),
-    (world, "planar_transmission"), (world, "planar_constraint"), (world, "_diagonal_newton_solve"),
-    (world, "_woodbury_gradient"), (world, "_cholesky_solve"),
+    (mjx_stages, "planar_transmission"), (mjx_stages, "planar_constraint"),
+    (mjx_stages, "_diagonal_newton_solve"), (mjx_stages, "_woodbury_gradient"),
+    (mjx_stages, "_cholesky_solve"),
 )
 # MJX's own named scopes (mujoco/mjx/_src/forward.py), and this script's.
 STAGE_NAMES = ("step", "forward", "fwd_position", "fwd_velocity", "fwd_actuation",
@@ -69,8 +70,9 @@ def add_scopes():
     wrapped[fn] = scoped
   # The constant and diagonal steps take their transmission and constraint rows from these
   # tables, which hold the functions themselves: put the wrapped ones in their place.
-  for table in ("TRANSMISSIONS", "CONSTRAINT_ROWS"):
-    setattr(world, table, {k: wrapped.get(fn, fn) for k, fn in getattr(world, table).items()})
+  for table in ("TRANSMISSION_STAGES", "CONSTRAINT_ROW_STAGES"):
+    setattr(mjx_stages, table,
+            {k: wrapped.get(fn, fn) for k, fn in getattr(mjx_stages, table).items()})
 
 
 def hlo_instructions(hlo: str) -> dict:
@@ -134,9 +136,9 @@ def lookup(table: dict, op: str) -> tuple:
   return table.get(dotted, ("?", "", "", "?"))
 
 
-def profile(batch, steps, params, physics, top):
+def profile(batch, steps, params, physics, top, n_robots=10):
   """Compiles, warms up, traces one run; returns the report dict."""
-  setup = sj.Setup(10, "moving", params.prey_distance_for_label(270))
+  setup = sj.Setup(n_robots, "moving", params.prey_distance_for_label(270))
   fn, args = bench_batch(setup, batch, steps, params, physics)
   compiled = fn.lower(*args).compile()
   table, comp_stage = hlo_instructions(compiled.as_text())
@@ -171,7 +173,7 @@ def profile(batch, steps, params, physics, top):
   return {
       "device": str(jax.devices()[0].device_kind), "platform": jax.default_backend(),
       "jax": jax.__version__, "git_commit": git_commit(), "plane": plane,
-      "batch": batch, "steps": steps, "substeps": physics.substeps,
+      "n_robots": n_robots, "batch": batch, "steps": steps, "substeps": physics.substeps,
       "solver_iterations": physics.solver_iterations, "max_contacts": physics.max_contacts,
       "wall_s": wall_s, "trials_per_s": batch / wall_s,
       "kernels_per_step": len(events) / steps,
@@ -188,7 +190,7 @@ def profile(batch, steps, params, physics, top):
 
 
 def print_report(r):
-  print(f"{r['device']} ({r['plane']}), batch {r['batch']}, {r['steps']} steps, "
+  print(f"{r['device']} ({r['plane']}), {r.get('n_robots', 10)} robots, batch {r['batch']}, {r['steps']} steps, "
         f"{r['substeps']} substeps, {r['solver_iterations']} Newton iteration(s), "
         f"max_contacts {r['max_contacts']}")
   print(f"wall {r['wall_us_per_step']:.0f} us per control step ({r['trials_per_s']:.1f} trials/s "
@@ -212,6 +214,8 @@ def main(argv=None):
   parser = argparse.ArgumentParser(description=__doc__,
                                    formatter_class=argparse.ArgumentDefaultsHelpFormatter)
   parser.add_argument("--batch", type=int, default=8192)
+  parser.add_argument("--robots", type=int, default=10,
+                      help="group size (the start disc follows Params.r_init_rule)")
   parser.add_argument("--steps", type=int, default=20,
                       help="control steps traced (the trace grows with steps x kernels)")
   parser.add_argument("--physics", action="append", default=[], metavar="NAME=VALUE",
@@ -222,7 +226,7 @@ def main(argv=None):
   params = sj.Params()
   physics = physics_overrides(args.physics, params)
   add_scopes()
-  report = profile(args.batch, args.steps, params, physics, args.top)
+  report = profile(args.batch, args.steps, params, physics, args.top, args.robots)
   print_report(report)
   if args.out:
     os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)

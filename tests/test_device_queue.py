@@ -9,9 +9,9 @@ import tarfile
 SCRIPT = os.path.join(os.path.dirname(__file__), "..", "benchmarks", "device", "queue.sh")
 
 
-def _call(tmp_path, jobs, wait="30"):
+def _call(tmp_path, jobs, wait="30", **extra_env):
   env = {**os.environ, "SWARMJAX_SKIP_SETUP": "1", "SWARMJAX_LIVE": str(tmp_path / "live"),
-         "OUT": str(tmp_path / "out")}
+         "OUT": str(tmp_path / "out"), **extra_env}
   os.makedirs(tmp_path / "out", exist_ok=True)
   for name in os.listdir(tmp_path / "out"):  # the device empties $OUT before each call
     os.remove(tmp_path / "out" / name)
@@ -57,3 +57,18 @@ def test_a_call_that_finds_the_queue_running_waits_for_it_and_hands_it_new_jobs(
   assert (tmp_path / "live" / "results" / "r" / "b").read_text() == "two\n"
   with tarfile.open(tmp_path / "out" / "queue.tgz") as packed:
     assert [m.name for m in packed.getmembers() if m.isfile()] == ["results/r/b"]
+
+
+def test_an_archive_past_the_part_size_comes_back_in_parts_that_join_to_it(tmp_path):
+  jobs = tmp_path / "jobs"
+  jobs.write_text("mkdir -p results/big && head -c 2500000 /dev/urandom > results/big/x"
+                  "  # --out results/big\n")
+  run = _call(tmp_path, jobs, QUEUE_PART_MIB="1")
+  assert "queue ended (0 jobs failed)" in run.stdout, run.stdout + run.stderr
+  parts = sorted(n for n in os.listdir(tmp_path / "out") if n.startswith("queue.tgz"))
+  assert parts == ["queue.tgz.part-00", "queue.tgz.part-01", "queue.tgz.part-02"]
+  joined = tmp_path / "joined.tgz"
+  joined.write_bytes(b"".join((tmp_path / "out" / n).read_bytes() for n in parts))
+  with tarfile.open(joined) as packed:
+    assert packed.extractfile("results/big/x").read() == (
+        tmp_path / "live" / "results" / "big" / "x").read_bytes()

@@ -13,7 +13,8 @@
 #
 # Usage (on the device): bash benchmarks/device/queue.sh WAIT COMMIT JOBFILE
 #   e.g. bash benchmarks/device/queue.sh 560 abc1234 benchmarks/device/results.jobs
-# Here, after each call: tar xzf <files_at>/queue.tgz   (in the repository's root)
+# Here, after each call: cat <files_at>/queue.tgz* | tar xz   (in the repository's root; an
+#   archive past 15 MiB comes back in parts, queue.tgz.part-00 and on)
 WAIT=${1:-540}
 export SWARMJAX_GIT_COMMIT=${2:-unknown}
 JOBFILE=$(realpath "${3:?a job file}")
@@ -61,6 +62,11 @@ written=$(cd "$LIVE" && outs | while read -r out; do [ -e "$out" ] && echo "$out
 # shellcheck disable=SC2086  # written is a list of paths
 [ -z "$written" ] || tar czf "$OUT/queue.tgz" --ignore-failed-read --warning=no-file-removed \
   --warning=no-file-changed --exclude='*.tmp' --exclude='*.tmp-*' --exclude=.lock -C "$LIVE" $written
+# A file of $OUT may hold 16 MiB: a larger archive (a whole grid's) comes back in parts.
+PART_MIB=${QUEUE_PART_MIB:-15}
+if [ -f "$OUT/queue.tgz" ] && [ "$(stat -c %s "$OUT/queue.tgz")" -gt $((PART_MIB * 1024 * 1024)) ]; then
+  split -b "${PART_MIB}M" -d "$OUT/queue.tgz" "$OUT/queue.tgz.part-" && rm "$OUT/queue.tgz"
+fi
 tr '\r' '\n' <"$LIVE/queue.log" | grep -v -i warp >"$OUT/queue.log"
 grep '^== ' "$OUT/queue.log"
 tail -n 15 "$OUT/queue.log"
