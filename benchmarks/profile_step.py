@@ -190,7 +190,8 @@ def profile(batch, steps, params, physics, top, n_robots=10):
 
 
 def print_report(r):
-  print(f"{r['device']} ({r['plane']}), {r.get('n_robots', 10)} robots, batch {r['batch']}, {r['steps']} steps, "
+  print(f"{r['device']} ({r['plane']}), {r.get('n_robots', 10)} robots, batch {r['batch']}, "
+        f"{r['steps']} steps, "
         f"{r['substeps']} substeps, {r['solver_iterations']} Newton iteration(s), "
         f"max_contacts {r['max_contacts']}")
   print(f"wall {r['wall_us_per_step']:.0f} us per control step ({r['trials_per_s']:.1f} trials/s "
