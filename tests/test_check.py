@@ -28,6 +28,7 @@ from swarmjax.sim.physics import Physics
 SMOKE = os.path.join(os.path.dirname(__file__), "..", "results", "smoke")
 FULL_GRID_V1 = os.path.join(os.path.dirname(__file__), "..", "results", "sweep-v1")
 CALIBRATED = os.path.join(os.path.dirname(__file__), "..", "results", "sweep")
+AT_PHYSICS_V2 = os.path.join(os.path.dirname(__file__), "..", "results", "sweep-v2")
 TABLE = "chain_formation-moving-n5.parquet"
 
 
@@ -169,16 +170,25 @@ def test_a_table_with_an_unreadable_config_is_reported_not_raised(sweep_copy):
 @pytest.mark.data
 @pytest.mark.slow
 def test_the_calibrated_models_grid_is_sound():
-  """results/sweep: the full design with the calibrated defaults and the contact margin, resumed
-  across device calls: every setup, each trial once, no NaN, every overlap inside the bound, at
-  the defaults of its commits (``Physics.v2``: the camera, the contact rows, the substeps and the
-  margin have changed since, each after the equivalence rule held), with its summary and
-  report."""
+  """results/sweep: the full design at the default model and physics, every setup, each trial
+  once, no NaN, every overlap inside the bound, with its summary and report; the config is what
+  ``swarmjax sweep`` runs with no options."""
   found = check_sweep(committed(CALIBRATED))
   assert found.ok, found.problems
   assert (found.n_setups, found.n_trials, found.n_missing, found.n_nan) == (24, 240_000, 0, 0)
-  then = SweepConfig(physics=Physics.v2())
-  assert stored_config(CALIBRATED) == then.to_json()
+  args = cli.build_parser().parse_args(["sweep", "--out", "results/sweep"])
+  assert stored_config(CALIBRATED) == cli.sweep_config(args).to_json()
+
+
+@pytest.mark.data
+@pytest.mark.slow
+def test_the_grid_at_physics_v2_is_sound():
+  """results/sweep-v2: the same design and model at ``Physics.v2`` (the camera, the contact rows,
+  the substeps and the margin differ from today's defaults), resumed across device calls."""
+  found = check_sweep(committed(AT_PHYSICS_V2))
+  assert found.ok, found.problems
+  assert (found.n_setups, found.n_trials, found.n_missing, found.n_nan) == (24, 240_000, 0, 0)
+  assert stored_config(AT_PHYSICS_V2) == SweepConfig(physics=Physics.v2()).to_json()
 
 
 @pytest.mark.data
