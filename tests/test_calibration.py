@@ -278,6 +278,7 @@ def test_a_goal_folder_is_claimed_by_its_record_and_its_table_reads_the_horizon_
   scores = pd.read_csv(tmp_path / "goal-score.csv")
   assert len(scores) == 16 and list(scores.claim[scores.holds]) == ["G1", "G5", "G5", "G5"]
   assert os.path.exists(tmp_path / "goal-score.png")
+  assert os.path.getsize(tmp_path / "goal-distance.png") > 10_000
 
 
 def test_goal_claims_score_the_thesis_items_from_cells():

@@ -9,7 +9,7 @@ import pandas as pd
 
 from swarmjax.calibration.claims import MEASURES, cell_table, score_all
 from swarmjax.calibration.goal import GOAL_ROBOTS
-from swarmjax.calibration.goal_claims import score_goal_all
+from swarmjax.calibration.goal_claims import BEST_CELLS, score_goal_all
 from swarmjax.calibration.scenes import scenes
 from swarmjax.checks import require
 from swarmjax.runs.design import SweepConfig
@@ -66,9 +66,10 @@ def _setup_markdown(table: pd.DataFrame, setups: list, cell) -> list:
 
 
 def write_goal_outputs(out_dir: str, trials: pd.DataFrame, seconds: float) -> str:
-  """goal.csv and goal.md (the table of goal_table), and the G1-G5 score (goal-score.csv,
-  goal-score.png and its table in goal.md) of goal-search trials of ``seconds`` each, in
-  ``out_dir``; returns goal.md's text."""
+  """goal.csv and goal.md (the table of goal_table), the G1-G5 score (goal-score.csv,
+  goal-score.png and its table in goal.md) and success against the prey distance
+  (goal-distance.png) of goal-search trials of ``seconds`` each, in ``out_dir``; returns goal.md's
+  text."""
   card = ", ".join(sorted(set(trials["device"])))
   table = goal_table(trials, seconds)
   table.to_csv(os.path.join(out_dir, "goal.csv"), index=False)
@@ -104,7 +105,47 @@ def write_goal_outputs(out_dir: str, trials: pd.DataFrame, seconds: float) -> st
   score_figure(scores.assign(claim=scores.claim + " " + scores.item),
                os.path.join(out_dir, "goal-score.png"),
                title="goal-search items that hold (green); cell text: the measured value")
+  goal_distance_figure(table, os.path.join(out_dir, "goal-distance.png"))
   return text
+
+
+def goal_distance_figure(table: pd.DataFrame, path: str) -> None:
+  """Success against the prey distance, a column per strategy: the best cell with its binomial
+  SE beside the thesis's best cell (above), and the grid mean (below), a line per variant of a
+  ``goal_table``; the first variant (the run's base) drawn black."""
+  import matplotlib
+  matplotlib.use("Agg")
+  import matplotlib.pyplot as plt
+  strategies = [s for s in STRATEGIES if s in set(table.strategy)]
+  variants = list(dict.fromkeys(table.variant))
+  colours = plt.get_cmap("tab10" if len(variants) <= 11 else "tab20")
+  fig, axes = plt.subplots(2, len(strategies), figsize=(4.2 * len(strategies), 6.6),
+                           sharey=True, squeeze=False, constrained_layout=True)
+  for j, strategy in enumerate(strategies):
+    for k, variant in enumerate(variants):
+      sub = table[(table.strategy == strategy) & (table.variant == variant)]
+      sub = sub.sort_values("prey_distance_cm")
+      style = (dict(color="black", lw=2.2, zorder=3) if k == 0
+               else dict(color=colours(k - 1), lw=1.1, alpha=0.85))
+      axes[0, j].errorbar(sub.prey_distance_cm, sub.best, yerr=sub.best_se, marker="o", ms=3,
+                          capsize=2, label=variant, **style)
+      axes[1, j].plot(sub.prey_distance_cm, sub.grid_mean, marker="o", ms=3, **style)
+    thesis = [(label, value) for _, s, label, _, value in BEST_CELLS if s == strategy]
+    axes[0, j].plot(*zip(*thesis), "x", color="red", ms=9, mew=2, zorder=4, label="the thesis")
+    axes[0, j].set_title(f"{strategy}: best cell", fontsize=10)
+    axes[1, j].set_title(f"{strategy}: grid mean", fontsize=10)
+    for ax in axes[:, j]:
+      ax.set_xlabel("prey distance label (cm)")
+      ax.set_ylim(0, 1.02)
+      ax.grid(alpha=0.3)
+  for ax in axes[:, 0]:
+    ax.set_ylabel("success rate within the horizon")
+  handles, labels = axes[0, -1].get_legend_handles_labels()
+  fig.legend(handles, labels, loc="outside lower center", ncol=min(4, len(labels)), fontsize=7)
+  fig.suptitle("goal search against the prey distance, per variant (best cell +- binomial SE; "
+               "red x: the thesis's best cell)", fontsize=10)
+  fig.savefig(path, dpi=120)
+  plt.close(fig)
 
 
 def write_outputs(out_dir: str, cells: pd.DataFrame, measure: str, measured: dict,
