@@ -253,6 +253,27 @@ def test_static_first_members_never_see_themselves_free_to_leave():
   assert free[later_tails].mean() > 0.05  # where a chain's tails turn over
 
 
+@pytest.mark.slow
+def test_a_d_chain_neighbourhood_lets_tails_leave_from_under_their_joiners():
+  """Why ``leave_neighbourhood=d_chain`` loses claims on the connected measure
+  (docs/calibration.md, "Sensitivity"): a joiner circles out beyond ``d_chain`` to its place, so
+  under that reading the member it joins no longer counts it as near and may leave from under it;
+  under the camera reading the joiner in view holds it. 5 robots, aligning, both probabilities
+  0.2, the same 4 seeds each way, 100 s."""
+  n, seeds = 5, np.arange(4)
+  models = [sj.Model()] * 4 + [sj.Model(leave_neighbourhood="d_chain")] * 4
+  _, trace = sj.run_batch(sj.Setup(n, "aligning"), np.tile(seeds, 2), 0.2, 0.2, 1000,
+                          model=models, record=True)
+  lit = np.isin(trace.ctrl.state, [CL, CNL]) & trace.ctrl.positioned
+  left = lit[:, :-1] & ~lit[:, 1:]  # (trial, step, robot): a member that leaves at that step
+  anchor = trace.ctrl.anchor[:, :-1]
+  under = np.zeros(len(models), int)  # leaves with an unlit robot anchored to the leaver
+  for b, t, a in zip(*np.nonzero(left)):
+    under[b] += int(((anchor[b, t] == a) & ~lit[b, t] & (np.arange(n) != a)).sum())
+  camera, d_chain = under[:4].sum(), under[4:].sum()
+  assert camera <= 5 and d_chain >= 10, (camera, d_chain)
+
+
 def test_failed_robots_stand_still_unlit_for_good_and_fail_earlier_at_higher_rates():
   setup = sj.Setup(5, "moving")
   rates = np.array([0.0, 1e-9, 0.02, 0.2])  # 1e-9: no failure within the trial

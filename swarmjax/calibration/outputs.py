@@ -111,8 +111,9 @@ def write_goal_outputs(out_dir: str, trials: pd.DataFrame, seconds: float) -> st
 
 def goal_distance_figure(table: pd.DataFrame, path: str) -> None:
   """Success against the prey distance, a column per strategy: the best cell with its binomial
-  SE beside the thesis's best cell (above), and the grid mean (below), a line per variant of a
-  ``goal_table``; the first variant (the run's base) drawn black."""
+  SE beside the thesis's best cell (above; x for "about", a triangle for "at least"), and the
+  grid mean (below), a line per variant of a ``goal_table``; the first variant (the run's base)
+  drawn black."""
   import matplotlib
   matplotlib.use("Agg")
   import matplotlib.pyplot as plt
@@ -120,18 +121,22 @@ def goal_distance_figure(table: pd.DataFrame, path: str) -> None:
   variants = list(dict.fromkeys(table.variant))
   colours = plt.get_cmap("tab10" if len(variants) <= 11 else "tab20")
   fig, axes = plt.subplots(2, len(strategies), figsize=(4.2 * len(strategies), 6.6),
-                           sharey=True, squeeze=False, constrained_layout=True)
+                           sharex=True, sharey=True, squeeze=False, constrained_layout=True)
   for j, strategy in enumerate(strategies):
     for k, variant in enumerate(variants):
       sub = table[(table.strategy == strategy) & (table.variant == variant)]
       sub = sub.sort_values("prey_distance_cm")
       style = (dict(color="black", lw=2.2, zorder=3) if k == 0
-               else dict(color=colours(k - 1), lw=1.1, alpha=0.85))
+               else dict(color=colours((k - 1) % colours.N), lw=1.1, alpha=0.85))
       axes[0, j].errorbar(sub.prey_distance_cm, sub.best, yerr=sub.best_se, marker="o", ms=3,
                           capsize=2, label=variant, **style)
       axes[1, j].plot(sub.prey_distance_cm, sub.grid_mean, marker="o", ms=3, **style)
-    thesis = [(label, value) for _, s, label, _, value in BEST_CELLS if s == strategy]
-    axes[0, j].plot(*zip(*thesis), "x", color="red", ms=9, mew=2, zorder=4, label="the thesis")
+    for kind, marker in (("about", "x"), ("at least", "^")):
+      thesis = [(label, value) for _, s, label, k, value in BEST_CELLS
+                if s == strategy and k == kind]
+      if thesis:
+        axes[0, j].plot(*zip(*thesis), marker, color="red", ms=8, mew=2, zorder=4,
+                        fillstyle="none", label=f"the thesis: {kind}")
     axes[0, j].set_title(f"{strategy}: best cell", fontsize=10)
     axes[1, j].set_title(f"{strategy}: grid mean", fontsize=10)
     for ax in axes[:, j]:
@@ -140,10 +145,10 @@ def goal_distance_figure(table: pd.DataFrame, path: str) -> None:
       ax.grid(alpha=0.3)
   for ax in axes[:, 0]:
     ax.set_ylabel("success rate within the horizon")
-  handles, labels = axes[0, -1].get_legend_handles_labels()
+  handles, labels = axes[0, -1].get_legend_handles_labels()  # moving has both thesis kinds
   fig.legend(handles, labels, loc="outside lower center", ncol=min(4, len(labels)), fontsize=7)
   fig.suptitle("goal search against the prey distance, per variant (best cell +- binomial SE; "
-               "red x: the thesis's best cell)", fontsize=10)
+               "red: the thesis's best cell)", fontsize=10)
   fig.savefig(path, dpi=120)
   plt.close(fig)
 
