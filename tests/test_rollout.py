@@ -256,8 +256,8 @@ def test_static_first_members_never_see_themselves_free_to_leave():
 @pytest.mark.slow
 def test_a_d_chain_neighbourhood_lets_tails_leave_from_under_their_joiners():
   """Why ``leave_neighbourhood=d_chain`` loses claims on the connected measure
-  (docs/calibration.md, "Sensitivity"): a joiner circles out beyond ``d_chain`` to its place, so
-  under that reading the member it joins no longer counts it as near and may leave from under it;
+  (docs/calibration.md, "Sensitivity"): a joiner on its way to its place is not always within
+  ``d_chain`` of the member it joins, so under that reading the member may leave from under it;
   under the camera reading the joiner in view holds it. 5 robots, aligning, both probabilities
   0.2, the same 4 seeds each way, 100 s."""
   n, seeds = 5, np.arange(4)
@@ -267,11 +267,12 @@ def test_a_d_chain_neighbourhood_lets_tails_leave_from_under_their_joiners():
   lit = np.isin(trace.ctrl.state, [CL, CNL]) & trace.ctrl.positioned
   left = lit[:, :-1] & ~lit[:, 1:]  # (trial, step, robot): a member that leaves at that step
   anchor = trace.ctrl.anchor[:, :-1]
-  under = np.zeros(len(models), int)  # leaves with an unlit robot anchored to the leaver
+  joiner = (trace.ctrl.state == CL) & ~trace.ctrl.positioned  # on its way, LEDs still off
+  under = np.zeros(len(models), int)  # leaves with a joiner of the leaver on its way
   for b, t, a in zip(*np.nonzero(left)):
-    under[b] += int(((anchor[b, t] == a) & ~lit[b, t] & (np.arange(n) != a)).sum())
+    under[b] += int(((anchor[b, t] == a) & joiner[b, t]).sum())
   camera, d_chain = under[:4].sum(), under[4:].sum()
-  assert camera <= 5 and d_chain >= 10, (camera, d_chain)
+  assert camera <= 2 and d_chain >= 6, (camera, d_chain)
 
 
 def test_failed_robots_stand_still_unlit_for_good_and_fail_earlier_at_higher_rates():
