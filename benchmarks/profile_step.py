@@ -190,7 +190,7 @@ def profile(batch, steps, params, physics, top, n_robots=10):
 
 
 def print_report(r):
-  print(f"{r['device']} ({r['plane']}), {r.get('n_robots', 10)} robots, batch {r['batch']}, "
+  print(f"{r['device']} ({r['plane']}), {r['n_robots']} robots, batch {r['batch']}, "
         f"{r['steps']} steps, "
         f"{r['substeps']} substeps, {r['solver_iterations']} Newton iteration(s), "
         f"max_contacts {r['max_contacts']}")
